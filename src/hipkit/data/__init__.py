@@ -1,0 +1,1 @@
+"""hipkit.data."""
