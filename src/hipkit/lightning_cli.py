@@ -1,0 +1,119 @@
+"""``hipkit fit|validate|test|predict``: LightningCLI with hipkit's registry, run folders and stages.
+
+- Every plugin is imported before the parser is built, so recipes may use short class names.
+- A run writes into ``runs/<run_name>/`` (``run_name`` defaults to the recipe file's stem).
+- ``fit`` first trains or reuses the system's stages (``System.stages()``), resumes from ``last.ckpt`` when
+  the run folder has one, and tests the model at the end, printing the metrics.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import lightning as L
+from lightning.pytorch.callbacks import Callback, ModelCheckpoint
+from lightning.pytorch.cli import LightningArgumentParser, LightningCLI
+
+from hipkit import runs, stages
+from hipkit.registry import load_plugins
+from hipkit.systems.base import System
+
+DEFAULT_STAGE_TRAINER = {"max_epochs": 10}
+
+
+def format_metrics(results: list[dict[str, float]]) -> str:
+    """A two-column table of the test metrics."""
+    rows = [(k, v) for result in results for k, v in sorted(result.items())]
+    width = max([len(k) for k, _ in rows] + [6])
+    lines = [f"{'metric':<{width}}  value", f"{'-' * width}  ---------"]
+    lines += [f"{k:<{width}}  {v:.4f}" for k, v in rows]
+    return "\n".join(lines)
+
+
+def _plain(config: Any) -> dict:
+    """A parsed (sub)config as plain JSON-compatible data, for hashing."""
+    return json.loads(json.dumps(config.as_dict() if hasattr(config, "as_dict") else config, default=str))
+
+
+class HipkitCLI(LightningCLI):
+    def __init__(self, args: Any = None, run: bool = True, **kwargs: Any) -> None:
+        load_plugins()
+        super().__init__(
+            model_class=L.LightningModule,
+            datamodule_class=L.LightningDataModule,
+            subclass_mode_model=True,
+            subclass_mode_data=True,
+            save_config_kwargs={"overwrite": True},
+            seed_everything_default=0,
+            args=args,
+            run=run,
+            **kwargs,
+        )
+
+    def add_arguments_to_parser(self, parser: LightningArgumentParser) -> None:
+        parser.add_argument("--run_name", type=str | None, default=None,
+                            help="Folder under runs/ for this run (default: the recipe file's name).")
+        parser.add_argument("--stages", type=dict[str, dict[str, Any]], default={},
+                            help="Trainer settings per pre-trained stage, e.g. {pd: {max_epochs: 20}}.")
+
+    # -- configuration helpers -------------------------------------------------------------------------
+    def _section(self):
+        return self.config.get(str(self.subcommand), self.config) if self.subcommand else self.config
+
+    @property
+    def run_name(self) -> str:
+        section = self._section()
+        if section.get("run_name"):
+            return section["run_name"]
+        configs = section.get("config") or []
+        if configs:
+            return Path(str(configs[-1])).stem
+        return type(self.model).__name__.lower() if hasattr(self, "model") else "run"
+
+    def _instantiate_trainer(self, config: dict[str, Any], callbacks: list[Callback]) -> L.Trainer:
+        name = self.run_name
+        if config.get("logger") in (None, True):
+            config["logger"] = runs.run_loggers(name)
+        if config.get("default_root_dir") is None:
+            config["default_root_dir"] = str(runs.run_dir(name))
+        user_callbacks = config.get("callbacks") or []
+        if not any(isinstance(c, ModelCheckpoint) for c in [*user_callbacks, *callbacks]):
+            callbacks = [*callbacks, runs.run_checkpoint(name)]
+        return super()._instantiate_trainer(config, callbacks)
+
+    # -- subcommands -----------------------------------------------------------------------------------
+    def prepare_stages(self) -> None:
+        """Train or load every stage of the system, then freeze them."""
+        if not isinstance(self.model, System):
+            return
+        section = self._section()
+        data_config = _plain(section["data"])
+        stage_settings = section.get("stages") or {}
+        for name, component in self.model.stages().items():
+            component_config = _plain(section["model"]["init_args"][name])
+            trainer_kwargs = {**DEFAULT_STAGE_TRAINER, **stage_settings.get(name, {})}
+            key = stages.stage_key(component_config, data_config, trainer_kwargs, section.get("seed_everything"))
+            stages.ensure_stage(name, component, self.datamodule, key, trainer_kwargs)
+        self.model.freeze_stages()
+
+    def fit(self, model: L.LightningModule, datamodule: L.LightningDataModule | None = None,
+            ckpt_path: str | None = None, **kwargs: Any) -> None:
+        self.prepare_stages()
+        if ckpt_path is None and (last := runs.last_checkpoint(self.run_name)) is not None:
+            print(f"[fit] resuming from {last}", flush=True)
+            ckpt_path = str(last)
+        print(f"[fit] {type(model).__name__} -> {runs.run_dir(self.run_name)}", flush=True)
+        self.trainer.fit(model, datamodule=datamodule, ckpt_path=ckpt_path, **kwargs)
+        if hasattr(model, "test_step") and type(model).test_step is not L.LightningModule.test_step:
+            results = self.trainer.test(model, datamodule=datamodule, verbose=False)
+            if self.trainer.is_global_zero:
+                print(format_metrics(results), flush=True)
+
+    def test(self, model: L.LightningModule, datamodule: L.LightningDataModule | None = None,
+             ckpt_path: str | None = None, **kwargs: Any) -> None:
+        if ckpt_path is None:
+            self.prepare_stages()
+        results = self.trainer.test(model, datamodule=datamodule, ckpt_path=ckpt_path, verbose=False, **kwargs)
+        if self.trainer.is_global_zero:
+            print(format_metrics(results), flush=True)

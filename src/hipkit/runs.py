@@ -1,0 +1,41 @@
+"""Where a run writes: ``runs/<name>/`` holds its config, checkpoints, metrics CSV and wandb files.
+
+wandb never needs the network: the mode comes from ``WANDB_MODE`` (``offline`` unless the user sets it; tests and
+CI use ``disabled``). ``WandbLogger(offline=True)`` is never used because it overrides ``WANDB_MODE``.
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from lightning.pytorch.callbacks import ModelCheckpoint
+from lightning.pytorch.loggers import CSVLogger, Logger, WandbLogger
+
+RUNS_ROOT = Path(os.environ.get("HIPKIT_RUNS", "runs"))
+WANDB_PROJECT = os.environ.get("WANDB_PROJECT", "hipkit")
+
+
+def run_dir(name: str) -> Path:
+    return RUNS_ROOT / name
+
+
+def run_loggers(name: str, group: str | None = None, job_type: str | None = None) -> list[Logger]:
+    """CSV metrics in ``runs/<name>/metrics.csv`` (first, so ``trainer.log_dir`` is the run folder) and wandb."""
+    os.environ.setdefault("WANDB_MODE", "offline")
+    folder = run_dir(name)
+    folder.mkdir(parents=True, exist_ok=True)
+    wandb_kwargs = {k: v for k, v in {"group": group, "job_type": job_type}.items() if v}
+    return [
+        CSVLogger(save_dir=str(RUNS_ROOT), name=name, version=""),
+        WandbLogger(project=WANDB_PROJECT, name=name, save_dir=str(folder), **wandb_kwargs),
+    ]
+
+
+def run_checkpoint(name: str) -> ModelCheckpoint:
+    """Keeps ``last.ckpt`` (for resuming) in ``runs/<name>/checkpoints/``."""
+    return ModelCheckpoint(dirpath=str(run_dir(name) / "checkpoints"), save_last=True, save_top_k=0)
+
+
+def last_checkpoint(name: str) -> Path | None:
+    path = run_dir(name) / "checkpoints" / "last.ckpt"
+    return path if path.is_file() else None

@@ -1,0 +1,67 @@
+"""Content-addressed stage cache: components the paper trains before the system (PD, face generator, FGD
+autoencoder) are trained once per (component config, data config, stage trainer settings, seed) and reused.
+
+A stage lives in ``<cache>/<name>-<key>/``: ``last.ckpt`` while it trains (so a killed stage resumes),
+``weights.pt`` (a plain state dict, loaded with ``weights_only=True``) and ``stage.json`` once it is finished.
+``weights.pt`` is written atomically before ``stage.json``, so a stage is either complete or resumable.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import lightning as L
+import torch
+from lightning.pytorch.callbacks import ModelCheckpoint
+from lightning.pytorch.loggers import CSVLogger
+
+STAGE_CACHE = Path(os.environ.get("HIPKIT_STAGE_CACHE", "runs/.stages"))
+# DataModule settings that do not change what a stage learns.
+_DATA_KEYS_IGNORED = {"num_workers"}
+
+
+def stage_key(component: dict, data: dict, trainer: dict, seed: int | None) -> str:
+    """16 hex digits of SHA-256 over the canonical JSON of everything that changes a stage's weights."""
+    data = {k: v for k, v in data.items() if k not in _DATA_KEYS_IGNORED}
+    payload = json.dumps({"component": component, "data": data, "trainer": trainer, "seed": seed},
+                         sort_keys=True, default=str)
+    return hashlib.sha256(payload.encode()).hexdigest()[:16]
+
+
+def atomic_torch_save(obj: Any, path: Path) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save(obj, tmp)
+    os.replace(tmp, path)
+
+
+def ensure_stage(name: str, component: L.LightningModule, datamodule: L.LightningDataModule, key: str,
+                 trainer_kwargs: dict, cache: Path = STAGE_CACHE) -> Path:
+    """Load the finished stage ``name`` into ``component``, training it first if the cache lacks it."""
+    folder = cache / f"{name}-{key}"
+    weights = folder / "weights.pt"
+    if (folder / "stage.json").is_file():
+        component.load_state_dict(torch.load(weights, map_location="cpu", weights_only=True))
+        print(f"[stage {name}] reused {folder}", flush=True)
+        return folder
+    folder.mkdir(parents=True, exist_ok=True)
+    resume = folder / "last.ckpt"
+    print(f"[stage {name}] training -> {folder}" + (" (resuming)" if resume.is_file() else ""), flush=True)
+    start = time.perf_counter()
+    trainer = L.Trainer(
+        **{"logger": CSVLogger(save_dir=str(folder), name="", version=""), "enable_model_summary": False,
+           **trainer_kwargs},
+        default_root_dir=str(folder),
+        callbacks=[ModelCheckpoint(dirpath=str(folder), save_last=True, save_top_k=0)],
+    )
+    trainer.fit(component, datamodule=datamodule, ckpt_path=str(resume) if resume.is_file() else None)
+    if trainer.is_global_zero:
+        atomic_torch_save(component.state_dict(), weights)
+        seconds = time.perf_counter() - start
+        (folder / "stage.json.tmp").write_text(json.dumps({"name": name, "key": key, "seconds": seconds}))
+        os.replace(folder / "stage.json.tmp", folder / "stage.json")
+        print(f"[stage {name}] done in {seconds:.1f} s", flush=True)
+    return folder
