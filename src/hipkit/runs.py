@@ -11,12 +11,13 @@ from pathlib import Path
 from lightning.pytorch.callbacks import ModelCheckpoint
 from lightning.pytorch.loggers import CSVLogger, Logger, WandbLogger
 
-RUNS_ROOT = Path(os.environ.get("HIPKIT_RUNS", "runs"))
-WANDB_PROJECT = os.environ.get("WANDB_PROJECT", "hipkit")
+def runs_root() -> Path:
+    """``$HIPKIT_RUNS`` or ``runs/`` in the working directory."""
+    return Path(os.environ.get("HIPKIT_RUNS", "runs"))
 
 
 def run_dir(name: str) -> Path:
-    return RUNS_ROOT / name
+    return runs_root() / name
 
 
 def run_loggers(name: str, group: str | None = None, job_type: str | None = None) -> list[Logger]:
@@ -26,8 +27,8 @@ def run_loggers(name: str, group: str | None = None, job_type: str | None = None
     folder.mkdir(parents=True, exist_ok=True)
     wandb_kwargs = {k: v for k, v in {"group": group, "job_type": job_type}.items() if v}
     return [
-        CSVLogger(save_dir=str(RUNS_ROOT), name=name, version=""),
-        WandbLogger(project=WANDB_PROJECT, name=name, save_dir=str(folder), **wandb_kwargs),
+        CSVLogger(save_dir=str(runs_root()), name=name, version=""),
+        WandbLogger(project=os.environ.get("WANDB_PROJECT", "hipkit"), name=name, save_dir=str(folder), **wandb_kwargs),
     ]
 
 

@@ -19,7 +19,8 @@ import torch
 from lightning.pytorch.callbacks import ModelCheckpoint
 from lightning.pytorch.loggers import CSVLogger
 
-STAGE_CACHE = Path(os.environ.get("HIPKIT_STAGE_CACHE", "runs/.stages"))
+from hipkit.runs import runs_root
+
 # DataModule settings that do not change what a stage learns.
 _DATA_KEYS_IGNORED = {"num_workers"}
 
@@ -39,9 +40,12 @@ def atomic_torch_save(obj: Any, path: Path) -> None:
 
 
 def ensure_stage(name: str, component: L.LightningModule, datamodule: L.LightningDataModule, key: str,
-                 trainer_kwargs: dict, cache: Path = STAGE_CACHE) -> Path:
-    """Load the finished stage ``name`` into ``component``, training it first if the cache lacks it."""
-    folder = cache / f"{name}-{key}"
+                 trainer_kwargs: dict, cache: Path | None = None) -> Path:
+    """Load the finished stage ``name`` into ``component``, training it first if the cache lacks it.
+
+    The cache defaults to ``<runs>/.stages``, shared by every run and ablation variant.
+    """
+    folder = (cache or runs_root() / ".stages") / f"{name}-{key}"
     weights = folder / "weights.pt"
     if (folder / "stage.json").is_file():
         component.load_state_dict(torch.load(weights, map_location="cpu", weights_only=True))
