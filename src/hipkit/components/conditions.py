@@ -1,0 +1,40 @@
+"""Encoders of the controllable inputs (HIP §III-C): transcript h^text, emotion h^emo and speaker h^id per frame.
+
+word (B, T) -> ``WordEmbedding`` (B, T, word_dim); emotion (B, T) -> Embedding (B, T, 8); speaker (B,) ->
+Embedding (B, 8) repeated over T. Output: their concatenation (B, T, word_dim + 16), in that order.
+
+The paper encodes ID and emotion "into R^{8 x T}" and "the transcript is also encoded", without naming layers; plain
+embedding tables are used here (CaMN adds small MLP/conv layers after them). ``WordEmbedding`` starts random
+(trainable); fastText initialisation needs a ``Vocabulary`` object and is left to the caller
+(``hipkit.audio.text.WordEmbedding(..., fasttext_path=, vocab=)``).
+"""
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from hipkit.audio.text import WordEmbedding
+
+
+class ConditionEncoder(nn.Module):
+    """Batch ``word`` (B, T), ``emotion`` (B, T), ``speaker`` (B,) -> (B, T, word_dim + 2 * label_dim)."""
+
+    def __init__(
+        self, vocab_size: int, word_dim: int = 300, speakers: int = 30, emotions: int = 8, label_dim: int = 8
+    ) -> None:
+        super().__init__()
+        self.words = WordEmbedding(vocab_size, word_dim)
+        self.emotions = nn.Embedding(emotions, label_dim)
+        self.speakers = nn.Embedding(speakers, label_dim)
+        self.dim = word_dim + 2 * label_dim
+
+    def forward(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+        for key in ("word", "emotion", "speaker"):
+            if key not in batch:
+                raise KeyError(f"ConditionEncoder needs batch[{key!r}]; batch has {sorted(batch)}")
+        word, emotion, speaker = batch["word"], batch["emotion"], batch["speaker"]
+        if word.ndim != 2 or emotion.shape != word.shape or speaker.shape != word.shape[:1]:
+            raise ValueError(f"word and emotion must be (B, T) and speaker (B,), got {tuple(word.shape)}, "
+                             f"{tuple(emotion.shape)}, {tuple(speaker.shape)}")
+        speaker_code = self.speakers(speaker)[:, None].expand(-1, word.shape[1], -1)
+        return torch.cat([self.words(word), self.emotions(emotion), speaker_code], dim=-1)

@@ -1,0 +1,110 @@
+"""Period-element enhancer (HIP §III-D "Gesture Enhancement", eq. 11): LSTM periodic decoder + weight-blended MoE.
+
+h^fus (B, T, H) -> LSTM periodic decoder -> predicted per-frame (A, F, B, S) (B, T, N) each -> gate E_w (3 FC, softmax)
+-> expert weights w (B, T, E); experts D_w (3 weight-blended FC layers) on h^fus -> periodic element (B, T, 141),
+added to the generator's pose. Loss: sum over Z in {A, F, B, S} of the mean squared error to the PD's pseudo-targets.
+
+Choices and fidelity notes (shared/reference/deepphase_and_moe.md §2 and §4):
+
+- Blending (LMP/MANN): each layer holds E expert matrices; the layer applies W(w) = sum_e w_e W_e, b(w) = sum_e w_e b_e
+  with the same w for all three layers; w is computed per frame. Init W ~ U(±sqrt(6 / (in * out))), b = 0
+  (AI4Animation); ELU between layers, dropout before every layer (0.3). E (default 5), widths: not in the paper;
+  defaults are small for CPU (the release uses gate 64, experts 1024).
+- Gate input ``gate_input``: ``"symbols"`` = all predicted [A, F, B, S] (the paper's "obtained symbols"; default),
+  ``"phase"`` = S only (the HIP release), ``"manifold"`` = [A sin 2pi S, A cos 2pi S] (DeepPhase).
+- The periodic decoder is a (default bidirectional, directions summed) one-layer LSTM + Linear -> 4N, predicting all T
+  frames at once ("multiple-frame periodic signals are simultaneously predicted").
+- The S error is wrapped to [-0.5, 0.5) cycles (S is a phase: 0.49 and -0.49 are close); the paper writes a plain
+  squared difference. Each term is a mean over (B, T, N); the paper's weight of the sum is 1.
+"""
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import torch
+from torch import nn
+
+from hipkit.components.base import Component
+from hipkit.components.periodicity import PhaseParameters
+from hipkit.data.skeleton import POSE_DIM
+
+
+class BlendedLinear(nn.Module):
+    """E expert linear layers blended by per-sample weights: x (M, in), w (M, E) -> (sum_e w_e W_e) x + sum_e w_e b_e."""
+
+    def __init__(self, experts: int, in_dim: int, out_dim: int) -> None:
+        super().__init__()
+        bound = math.sqrt(6.0 / (in_dim * out_dim))
+        self.weight = nn.Parameter(torch.empty(experts, in_dim, out_dim).uniform_(-bound, bound))
+        self.bias = nn.Parameter(torch.zeros(experts, out_dim))
+
+    def forward(self, x: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
+        # (w ⊗ x) @ stacked W == (sum_e w_e W_e) x without building one blended matrix per sample.
+        mixed = (w[:, :, None] * x[:, None, :]).flatten(1)  # (M, E * in)
+        return mixed @ self.weight.flatten(0, 1) + w @ self.bias
+
+
+class PeriodicEnhancer(Component):
+    """``forward(h)`` (B, T, in_dim) -> (periodic element (B, T, 141), predicted PhaseParameters (B, T, N) each)."""
+
+    def __init__(
+        self,
+        in_dim: int,
+        channels: int = 10,
+        lstm_hidden: int = 128,
+        bidirectional: bool = True,
+        experts: int = 5,
+        gate_hidden: int = 64,
+        expert_hidden: int = 256,
+        dropout: float = 0.3,
+        gate_input: Literal["symbols", "phase", "manifold"] = "symbols",
+        out_dim: int = POSE_DIM,
+    ) -> None:
+        super().__init__()
+        gate_dims = {"symbols": 4 * channels, "phase": channels, "manifold": 2 * channels}
+        if gate_input not in gate_dims:
+            raise ValueError(f"gate_input must be one of {sorted(gate_dims)}, got {gate_input!r}")
+        self.in_dim, self.channels, self.gate_input, self.bidirectional = in_dim, channels, gate_input, bidirectional
+        self.periodic_decoder = nn.LSTM(in_dim, lstm_hidden, batch_first=True, bidirectional=bidirectional)
+        self.parameter_head = nn.Linear(lstm_hidden, 4 * channels)
+        self.gate = nn.Sequential(
+            nn.Dropout(dropout), nn.Linear(gate_dims[gate_input], gate_hidden), nn.ELU(),
+            nn.Dropout(dropout), nn.Linear(gate_hidden, gate_hidden), nn.ELU(),
+            nn.Dropout(dropout), nn.Linear(gate_hidden, experts), nn.Softmax(dim=-1),
+        )
+        sizes = [in_dim, expert_hidden, expert_hidden, out_dim]
+        self.experts = nn.ModuleList(BlendedLinear(experts, a, b) for a, b in zip(sizes[:-1], sizes[1:]))
+        self.dropout = nn.Dropout(dropout)
+
+    def predict_parameters(self, h: torch.Tensor) -> PhaseParameters:
+        """h^fus (B, T, in_dim) -> predicted per-frame PhaseParameters (B, T, N) each."""
+        out, _ = self.periodic_decoder(h)
+        if self.bidirectional:
+            forward, backward = out.chunk(2, dim=-1)
+            out = forward + backward
+        return PhaseParameters.unstack(self.parameter_head(out))
+
+    def gate_weights(self, params: PhaseParameters) -> torch.Tensor:
+        """PhaseParameters (B, T, N) each -> expert weights (B, T, E), summing to 1."""
+        features = {"symbols": params.stack, "phase": lambda: params.S, "manifold": params.manifold}[self.gate_input]
+        return self.gate(features())
+
+    def forward(self, h: torch.Tensor) -> tuple[torch.Tensor, PhaseParameters]:
+        if h.ndim != 3 or h.shape[-1] != self.in_dim:
+            raise ValueError(f"PeriodicEnhancer expects h^fus (B, T, {self.in_dim}), got {tuple(h.shape)}")
+        params = self.predict_parameters(h)
+        weights = self.gate_weights(params).flatten(0, 1)
+        x = h.flatten(0, 1)
+        for i, layer in enumerate(self.experts):
+            x = layer(self.dropout(x), weights)
+            if i < len(self.experts) - 1:
+                x = nn.functional.elu(x)
+        return x.reshape(*h.shape[:2], -1), params
+
+    @staticmethod
+    def loss(predicted: PhaseParameters, target: PhaseParameters) -> torch.Tensor:
+        """Eq. 11's parameter term: sum over A, F, B, S of the mean squared error (S wrapped to [-0.5, 0.5))."""
+        phase_error = predicted.S - target.S
+        phase_error = phase_error - torch.round(phase_error)
+        return sum(((p - t) ** 2).mean() for p, t in zip(predicted[:3], target[:3])) + (phase_error**2).mean()
