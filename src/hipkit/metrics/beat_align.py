@@ -1,0 +1,97 @@
+"""BeatAlign (BEAT v1, metrics.md section 6): how close motion beats (speed minima) are to audio onsets."""
+from __future__ import annotations
+
+import numpy as np
+import torch
+from torchmetrics import Metric
+
+from hipkit.metrics.onsets import beat_align_onsets, gahr, speed_minima
+
+MODES = ("official", "corrected")
+OFFICIAL_GROUPS = ((36, 39),)  # 141[36:39] = RHandR2 (labelled "right wrist" for the raw 228 layout), quirk Q5
+WRIST_GROUPS = ((18, 21), (84, 87))  # RightHand, LeftHand in the 141 vector
+
+
+def beat_align_score(
+    pose: np.ndarray,
+    wave: np.ndarray,
+    fps: float = 15.0,
+    sr: int = 16000,
+    sigma: float = 0.3,
+    order: int = 2,
+    t_start: int = 10,
+    t_end: int = 500,
+    mode: str = "official",
+    groups: tuple[tuple[int, int], ...] | None = None,
+) -> float | None:
+    """One file's BeatAlign. pose (T, 141) de-normalised Euler degrees at ``fps``; wave (S,) at ``sr``, aligned.
+
+    Audio: ``wave[t_start·sr : t_end·sr]`` -> ``beat_align_onsets`` (``mode``). Motion: per column group, speed =
+    ‖x[t+1] − x[t]‖ (forward difference of Euler angles), sliced ``[t_start·fps : t_end·fps]``, beats = strict
+    local minima (``order``), time = index / fps. Score = GAHR (σ) per group, averaged over groups.
+    ``groups`` defaults to the official single group 141[36:39] (``official``) or both wrists (``corrected``).
+    Returns None when the audio slice has no onsets (the file then does not count).
+    """
+    if pose.ndim != 2:
+        raise ValueError(f"BeatAlign expects a (T, D) pose sequence, got shape {pose.shape}")
+    groups = groups or (OFFICIAL_GROUPS if mode == "official" else WRIST_GROUPS)
+    if max(end for _, end in groups) > pose.shape[1]:
+        raise ValueError(f"BeatAlign column groups {groups} exceed the pose width {pose.shape[1]}")
+    audio_times = beat_align_onsets(wave[int(t_start * sr) : int(t_end * sr)], sr, mode)
+    scores = []
+    for begin, end in groups:
+        speed = np.linalg.norm(np.diff(pose[:, begin:end].astype(np.float64), axis=0), axis=1)
+        motion_times = speed_minima(speed[int(t_start * fps) : int(t_end * fps)], order) / fps
+        scores.append(gahr(motion_times, audio_times, sigma))
+    return None if scores[0] is None else float(np.mean(scores))
+
+
+class BeatAlign(Metric):
+    """BeatAlign averaged over files (unweighted, as the official code; quirk Q8).
+
+    ``update(pose, audio)``: pose (B, T, 141) de-normalised degrees at ``fps``; audio (B, S) waveform at ``sr``,
+    aligned to the poses. Onsets are computed on the waveform given: the official test fed the *normalised*
+    waveform (quirk Q6); pass whichever you want to compare with. Files without audio onsets are skipped.
+    """
+
+    higher_is_better = True
+    is_differentiable = False
+    full_state_update = False
+
+    def __init__(
+        self,
+        sigma: float = 0.3,
+        order: int = 2,
+        fps: float = 15.0,
+        sr: int = 16000,
+        t_start: int = 10,
+        t_end: int = 500,
+        mode: str = "official",
+        groups: list[tuple[int, int]] | None = None,
+        **kwargs,
+    ) -> None:
+        super().__init__(**kwargs)
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        self.settings = dict(
+            fps=fps, sr=sr, sigma=sigma, order=order, t_start=t_start, t_end=t_end, mode=mode,
+            groups=tuple(tuple(g) for g in groups) if groups else None,
+        )
+        self.add_state("score_sum", torch.zeros((), dtype=torch.float64), dist_reduce_fx="sum")
+        self.add_state("files", torch.zeros((), dtype=torch.float64), dist_reduce_fx="sum")
+
+    def update(self, pose: torch.Tensor, audio: torch.Tensor) -> None:
+        if pose.ndim != 3 or audio.ndim != 2 or pose.shape[0] != audio.shape[0]:
+            raise ValueError(
+                f"BeatAlign.update expects pose (B, T, D) and audio (B, S), got {tuple(pose.shape)} and {tuple(audio.shape)}"
+            )
+        for seq, wave in zip(pose.detach().cpu().numpy(), audio.detach().cpu().numpy()):
+            score = beat_align_score(seq, wave, **self.settings)
+            if score is not None:
+                self.score_sum += score
+                self.files += 1
+
+    def compute(self) -> torch.Tensor:
+        if self.files == 0:
+            raise ValueError("BeatAlign.compute: no file with audio onsets was scored")
+        return self.score_sum / self.files

@@ -1,0 +1,78 @@
+"""SRGR, semantic-relevant gesture recall (BEAT v1, metrics.md section 4)."""
+from __future__ import annotations
+
+import torch
+from torchmetrics import Metric
+
+MODES = ("official", "corrected")
+
+
+def srgr_hits(
+    pred: torch.Tensor,
+    target: torch.Tensor,
+    semantic: torch.Tensor | None,
+    threshold: float = 4.0,
+    normaliser: float = 0.165,
+    joints: int = 47,
+    mode: str = "official",
+) -> torch.Tensor:
+    """Semantic-weighted joint hits of one sequence, summed: a scalar; divide by T·joints for the file's rate.
+
+    pred, target (T, 3·joints) de-normalised Euler angles in degrees; semantic (T,) scores in [0, 1].
+    A joint hits when its error is below ``threshold``: ``official`` = L1 over the 3 Euler angles (BEAT code),
+    ``corrected`` = L2 norm of the triplet (the paper's ‖·‖₂ form). A hit weighs ``semantic[t] / normaliser``
+    (0.165 = BEAT's "pre-calculated average" score, so rates can exceed 1); ``semantic=None`` gives the
+    unweighted PCK (weight 1, no normaliser).
+    """
+    if mode not in MODES:
+        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+    if pred.shape != target.shape or pred.ndim != 2 or pred.shape[1] != 3 * joints:
+        raise ValueError(
+            f"SRGR expects pred and target of shape (T, {3 * joints}) ({joints} joints x 3), "
+            f"got {tuple(pred.shape)} and {tuple(target.shape)}"
+        )
+    diff = (pred - target).double().view(pred.shape[0], joints, 3)
+    error = diff.abs().sum(-1) if mode == "official" else diff.norm(dim=-1)
+    hits = (error < threshold).double()
+    if semantic is None:
+        return hits.sum()
+    if semantic.shape != (pred.shape[0],):
+        raise ValueError(f"semantic must have shape ({pred.shape[0]},) to match the poses, got {tuple(semantic.shape)}")
+    return (hits * semantic.double()[:, None]).sum() / normaliser
+
+
+class SRGR(Metric):
+    """SRGR over files, weighted by frame count: Σ weighted hits / (Σ T · joints).
+
+    ``update(pred, target, semantic)``: pred, target (B, T, 141) de-normalised degrees, semantic (B, T) or None.
+    Equals the official ``SRGR.avg()`` (per-file rate · T summed, divided by Σ T).
+    """
+
+    higher_is_better = True
+    is_differentiable = False
+    full_state_update = False
+
+    def __init__(
+        self, threshold: float = 4.0, normaliser: float = 0.165, joints: int = 47, mode: str = "official", **kwargs
+    ) -> None:
+        super().__init__(**kwargs)
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        self.threshold, self.normaliser, self.joints, self.mode = threshold, normaliser, joints, mode
+        self.add_state("hit_sum", torch.zeros((), dtype=torch.float64), dist_reduce_fx="sum")
+        self.add_state("joint_frames", torch.zeros((), dtype=torch.float64), dist_reduce_fx="sum")
+
+    def update(self, pred: torch.Tensor, target: torch.Tensor, semantic: torch.Tensor | None = None) -> None:
+        if pred.ndim != 3:
+            raise ValueError(f"SRGR.update expects (B, T, {3 * self.joints}) poses, got {tuple(pred.shape)}")
+        for b in range(pred.shape[0]):
+            sem = None if semantic is None else semantic[b]
+            self.hit_sum += srgr_hits(
+                pred[b], target[b], sem, self.threshold, self.normaliser, self.joints, self.mode
+            )
+            self.joint_frames += pred.shape[1] * self.joints
+
+    def compute(self) -> torch.Tensor:
+        if self.joint_frames == 0:
+            raise ValueError("SRGR.compute called before any update")
+        return self.hit_sum / self.joint_frames
