@@ -8,6 +8,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 from typing import Any
 
@@ -105,15 +106,22 @@ class HipkitCLI(LightningCLI):
             ckpt_path = str(last)
         print(f"[fit] {type(model).__name__} -> {runs.run_dir(self.run_name)}", flush=True)
         self.trainer.fit(model, datamodule=datamodule, ckpt_path=ckpt_path, **kwargs)
-        if hasattr(model, "test_step") and type(model).test_step is not L.LightningModule.test_step:
-            results = self.trainer.test(model, datamodule=datamodule, verbose=False)
-            if self.trainer.is_global_zero:
-                print(format_metrics(results), flush=True)
+        if type(model).test_step is not L.LightningModule.test_step:
+            self._report(self.trainer.test(model, datamodule=datamodule, verbose=False))
 
     def test(self, model: L.LightningModule, datamodule: L.LightningDataModule | None = None,
              ckpt_path: str | None = None, **kwargs: Any) -> None:
         if ckpt_path is None:
             self.prepare_stages()
-        results = self.trainer.test(model, datamodule=datamodule, ckpt_path=ckpt_path, verbose=False, **kwargs)
-        if self.trainer.is_global_zero:
-            print(format_metrics(results), flush=True)
+        self._report(self.trainer.test(model, datamodule=datamodule, ckpt_path=ckpt_path, verbose=False, **kwargs))
+
+    def _report(self, results: list[dict[str, float]]) -> None:
+        """Print the test metrics and keep them in ``runs/<name>/test_metrics.json`` (rank 0)."""
+        if not self.trainer.is_global_zero:
+            return
+        print(format_metrics(results), flush=True)
+        metrics = {k: float(v) for result in results for k, v in result.items()}
+        path = runs.run_dir(self.run_name) / "test_metrics.json"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.with_suffix(".tmp").write_text(json.dumps(metrics, indent=2, sort_keys=True))
+        os.replace(path.with_suffix(".tmp"), path)

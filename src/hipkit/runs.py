@@ -32,9 +32,16 @@ def run_loggers(name: str, group: str | None = None, job_type: str | None = None
     ]
 
 
+def resumable_checkpoint(folder: Path) -> ModelCheckpoint:
+    """Keeps the latest epoch and ``last.ckpt`` (for resuming) in ``folder``.
+
+    (Lightning writes ``last.ckpt`` only when it also saved a regular checkpoint, so ``save_top_k`` stays 1.)
+    """
+    return ModelCheckpoint(dirpath=str(folder), save_last=True, save_top_k=1)
+
+
 def run_checkpoint(name: str) -> ModelCheckpoint:
-    """Keeps ``last.ckpt`` (for resuming) in ``runs/<name>/checkpoints/``."""
-    return ModelCheckpoint(dirpath=str(run_dir(name) / "checkpoints"), save_last=True, save_top_k=0)
+    return resumable_checkpoint(run_dir(name) / "checkpoints")
 
 
 def last_checkpoint(name: str) -> Path | None:

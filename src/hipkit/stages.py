@@ -16,10 +16,9 @@ from typing import Any
 
 import lightning as L
 import torch
-from lightning.pytorch.callbacks import ModelCheckpoint
 from lightning.pytorch.loggers import CSVLogger
 
-from hipkit.runs import runs_root
+from hipkit.runs import resumable_checkpoint, runs_root
 
 # DataModule settings that do not change what a stage learns.
 _DATA_KEYS_IGNORED = {"num_workers"}
@@ -59,7 +58,7 @@ def ensure_stage(name: str, component: L.LightningModule, datamodule: L.Lightnin
         **{"logger": CSVLogger(save_dir=str(folder), name="", version=""), "enable_model_summary": False,
            **trainer_kwargs},
         default_root_dir=str(folder),
-        callbacks=[ModelCheckpoint(dirpath=str(folder), save_last=True, save_top_k=0)],
+        callbacks=[resumable_checkpoint(folder)],
     )
     trainer.fit(component, datamodule=datamodule, ckpt_path=str(resume) if resume.is_file() else None)
     if trainer.is_global_zero:
