@@ -1,6 +1,7 @@
 """Audio onsets and motion beats for BeatAlign / BeatConsistency (metrics.md sections 6-7), plus GAHR."""
 from __future__ import annotations
 
+import functools
 import warnings
 
 import librosa
@@ -8,32 +9,41 @@ import numpy as np
 from scipy.signal import argrelextrema
 
 LIBROSA_DEFAULT_SR = 22050  # what librosa assumes when ``sr`` is not passed
-HOP = 512
+HOP, N_FFT = 512, 2048
 
 
 def beat_align_onsets(wave: np.ndarray, sr: int = 16000, mode: str = "official") -> np.ndarray:
     """BEAT v1 audio beats of ``wave`` (S,) in seconds from its first sample: RMS-backtracked onsets.
 
     ``official`` reproduces BEAT's code under librosa 0.8.0 numerics with librosa ≥ 0.10: the onset envelope is
-    ``onset_strength(sr=sr, fmax=11025.0, pad_mode="reflect")`` (0.8.0's mel fmax and reflect padding), peaks are
-    picked with ``onset_detect(onset_envelope=…)`` *without* ``sr`` (windows sized for 22050 Hz), the RMS comes from
-    a reflect-padded STFT, and frames become times with the default sr 22050 (quirk Q4: times × 16000/22050 on
-    16 kHz audio). ``corrected`` passes ``sr`` to peak picking and ``frames_to_time`` and uses fmax = sr/2.
+    what ``onset_strength(sr=sr, fmax=11025.0, pad_mode="reflect")`` computes (0.8.0's mel fmax and reflect
+    padding; one reflect-padded STFT is shared with the RMS), peaks are picked with ``onset_detect(onset_envelope=…)``
+    *without* ``sr`` (windows sized for 22050 Hz), onsets are backtracked to RMS minima, and frames become times
+    with the default sr 22050 (quirk Q4: times × 16000/22050 on 16 kHz audio).
+    ``corrected`` passes ``sr`` to peak picking and ``frames_to_time``, uses fmax = sr/2, and drops duplicates
+    (two raw onsets backtracked to the same RMS minimum; with sr 16000 the 30 ms ``wait`` is 0 frames, so a click
+    often gives two raw onsets). The official mode keeps duplicates, as the official code does.
     """
     if wave.ndim != 1:
         raise ValueError(f"expected a mono waveform (S,), got shape {wave.shape}")
-    y = np.asarray(wave, dtype=np.float32)
     official = mode == "official"
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message="Empty filters detected")  # fmax 11025 > Nyquist of 16 kHz
-        envelope = librosa.onset.onset_strength(
-            y=y, sr=sr, fmax=11025.0 if official else sr / 2, pad_mode="reflect"
-        )
+    magnitude = np.abs(librosa.stft(y=np.asarray(wave, dtype=np.float32), n_fft=N_FFT, hop_length=HOP, pad_mode="reflect"))
+    mel_db = librosa.power_to_db(_mel_basis(sr, 11025.0 if official else sr / 2) @ magnitude**2)
+    envelope = librosa.onset.onset_strength(S=mel_db, sr=sr, hop_length=HOP)
     peak_sr = LIBROSA_DEFAULT_SR if official else sr
     onsets = librosa.onset.onset_detect(onset_envelope=envelope, sr=peak_sr, hop_length=HOP, backtrack=False)
-    rms = librosa.feature.rms(S=np.abs(librosa.stft(y=y, hop_length=HOP, pad_mode="reflect")))[0]
-    onsets = librosa.onset.onset_backtrack(onsets, rms)
+    onsets = librosa.onset.onset_backtrack(onsets, librosa.feature.rms(S=magnitude, frame_length=N_FFT)[0])
+    if not official:
+        onsets = np.unique(onsets)
     return librosa.frames_to_time(onsets, sr=peak_sr, hop_length=HOP)
+
+
+@functools.lru_cache(maxsize=8)
+def _mel_basis(sr: int, fmax: float) -> np.ndarray:
+    """librosa's default 128-band mel filterbank for n_fft 2048 (fmax above Nyquist leaves empty top bands)."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Empty filters detected")
+        return librosa.filters.mel(sr=sr, n_fft=N_FFT, fmax=fmax)
 
 
 def consistency_onsets(wave: np.ndarray, sr: int = 16000) -> np.ndarray:
