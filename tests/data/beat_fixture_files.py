@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import soundfile as sf
 
+from hipkit.audio.base import AudioEncoder
 from hipkit.data.bvh import write_bvh
 from hipkit.data.bvh_hierarchy import BvhSkeleton
 from hipkit.data.skeleton import JOINTS, NUM_CHANNELS, PARENTS
@@ -96,3 +97,26 @@ def write_corpus(root: Path, stems: list[str], seconds: float = 4.0) -> Path:
     for stem in stems:
         write_take(root / stem.split("_")[0], stem, seconds)
     return root
+
+
+class FrameEnergy(AudioEncoder):
+    """A fast test encoder: per pose frame, the RMS of its 1/15 s of audio (dim 1); ``calls`` counts encodes."""
+
+    calls = 0
+
+    def __init__(self, fps: float = 15.0, scale: float = 1.0) -> None:
+        super().__init__(fps)
+        self.scale = scale
+
+    @property
+    def dim(self) -> int:
+        return 1
+
+    def settings(self) -> dict:
+        return super().settings() | {"scale": self.scale}
+
+    def encode(self, wave: np.ndarray, n_frames: int) -> np.ndarray:
+        FrameEnergy.calls += 1
+        hop = len(wave) // n_frames
+        frames = wave[: hop * n_frames].reshape(n_frames, hop)
+        return (self.scale * np.sqrt((frames**2).mean(axis=1, keepdims=True))).astype(np.float32)

@@ -142,13 +142,13 @@ def _trim_seconds(file: BeatFile, pose_frames: int, samples: int, face_frames_60
     durations = {"bvh": pose_frames / POSE_FPS, "audio": samples / AUDIO_RATE,
                  "face": face_frames_60 / annotations.FACE_FPS}
     seconds = min(pose_frames // POSE_FPS, samples // AUDIO_RATE, -(-face_frames_60 // FACE_EVERY) // POSE_FPS)
-    if max(durations.values()) - min(durations.values()) > DURATION_TOLERANCE_S:
-        found = ", ".join(f"{k} {v:.2f} s" for k, v in durations.items())
-        warnings.warn(f"{file.stem}: modality durations differ ({found}); trimmed to {seconds} s as BEAT does",
-                      stacklevel=3)
+    found = ", ".join(f"{k} {v:.2f} s" for k, v in durations.items())
     if seconds < 1:
         raise ValueError(f"{file.paths['bvh'].parent / file.stem}: shorter than one second after aligning "
-                         f"the modalities ({durations})")
+                         f"the modalities ({found})")
+    if max(durations.values()) - min(durations.values()) > DURATION_TOLERANCE_S:
+        warnings.warn(f"{file.stem}: modality durations differ ({found}); trimmed to {seconds} s as BEAT does",
+                      stacklevel=3)
     return seconds
 
 
