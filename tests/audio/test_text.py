@@ -52,6 +52,9 @@ def test_fasttext_init_sets_found_words_and_random_rest(tmp_path):
     out = emb(torch.tensor([[vocab.index("world"), PAD]]))
     assert out.shape == (1, 2, 4) and torch.equal(out[0, 0], w[6])
     assert w.requires_grad
+    vocab.save(tmp_path / "vocab.json")
+    from_path = WordEmbedding(len(vocab), dim=4, fasttext_path=tmp_path / "v.vec", vocab=tmp_path / "vocab.json")
+    assert torch.equal(from_path.embedding.weight, w)
 
 
 def test_random_init_std_is_one_over_sqrt_dim_and_freeze():

@@ -12,7 +12,8 @@ log-mel in dB), then with ``prosody`` 3 columns: log f0 (ln Hz), log RMS energy 
 Fidelity notes: BEAT/CaMN feed raw audio (or a 128-mel spectrogram) to a learned encoder, and HIP does not name
 its audio features; this hand-crafted set is hipkit's default. Values are not normalised (the DataModule's
 statistics are). dB values use a fixed reference (``ref=1``, no ``top_db`` clipping) so a frame's features do not
-depend on the loudest frame of its window. Silence is valid input: features stay finite (yin then reports fmax).
+depend on the loudest frame of its window. yin makes no voicing decision: unvoiced frames carry its raw estimate
+(silence gives fmax); silence is valid input and all features stay finite.
 """
 from __future__ import annotations
 

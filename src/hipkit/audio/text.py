@@ -144,7 +144,8 @@ class WordEmbedding(nn.Module):
     """Word ids ``(B, T)`` int64 -> vectors ``(B, T, dim)``; trainable unless ``freeze``.
 
     Every row starts as N(0, 1/sqrt(dim)) (BEAT's init of specials); with ``fasttext_path`` and ``vocab`` the rows
-    of words found in the ``.vec`` file are overwritten by their fastText vectors.
+    of words found in the ``.vec`` file are overwritten by their fastText vectors. ``vocab`` may be a
+    ``Vocabulary`` or the path of its JSON (``Vocabulary.save``), so YAML configs can name it.
     """
 
     def __init__(
@@ -153,7 +154,7 @@ class WordEmbedding(nn.Module):
         dim: int = 300,
         freeze: bool = False,
         fasttext_path: str | Path | None = None,
-        vocab: Vocabulary | None = None,
+        vocab: Vocabulary | str | Path | None = None,
         seed: int = 0,
     ) -> None:
         super().__init__()
@@ -163,6 +164,8 @@ class WordEmbedding(nn.Module):
         weight = torch.randn(vocab_size, dim, generator=generator) / math.sqrt(dim)
         self.found_words = 0
         if fasttext_path is not None:
+            if isinstance(vocab, (str, Path)):
+                vocab = Vocabulary.load(vocab)
             if vocab is None or len(vocab) != vocab_size:
                 raise ValueError(f"fastText init needs the Vocabulary whose size is vocab_size={vocab_size}")
             for index, vector in read_fasttext_vectors(fasttext_path, vocab, dim).items():
