@@ -37,12 +37,12 @@ class PoseDecoder(Component):
 class BodyDecoder(PoseDecoder):
     """h^fus (B, T, in_dim) -> body (B, T, 27)."""
 
-    def __init__(self, in_dim: int, hidden: int = 256, layers: int = 2, dropout: float = 0.1) -> None:
+    def __init__(self, in_dim: int, hidden: int = 128, layers: int = 2, dropout: float = 0.1) -> None:
         super().__init__(in_dim, hidden, layers, BODY_DIM, dropout=dropout)
 
 
 class HandDecoder(PoseDecoder):
     """h^fus (B, T, in_dim), body (B, T, 27) -> hands (B, T, 114)."""
 
-    def __init__(self, in_dim: int, hidden: int = 256, layers: int = 4, dropout: float = 0.1) -> None:
+    def __init__(self, in_dim: int, hidden: int = 128, layers: int = 4, dropout: float = 0.1) -> None:
         super().__init__(in_dim, hidden, layers, HANDS_DIM, condition_dim=BODY_DIM, dropout=dropout)

@@ -32,7 +32,7 @@ class FusionNet(Component):
         speakers: int = 30,
         emotions: int = 8,
         hidden: int = 256,
-        out_dim: int = 256,
+        out_dim: int = 128,
     ) -> None:
         super().__init__()
         self.audio_dim, self.face_dim, self.out_dim = audio_dim, face_dim, out_dim

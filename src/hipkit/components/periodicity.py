@@ -21,9 +21,10 @@ Choices and fidelity notes (see shared/reference/deepphase_and_moe.md §1 and §
   141-d pose (what eqs. 5-6 reconstruct). No input normalisation (as DeepPhase).
 - Loss (eq. 6): mean L1 + velocity_weight * mean L1 of first differences (unit dt = one frame); lambda_u is not
   given in the paper (default 1.0).
-- Windows: odd W (default 31 = 2 s at 15 fps) centred on a pivot frame, indices clamped to the clip (edge frames
+- Windows: odd W (default 33, the longest odd window inside a 34-frame clip; 2.2 s at 15 fps) centred on a pivot frame, indices clamped to the clip (edge frames
   repeated, DeepPhase's rule). ``sequence_parameters`` gives per-frame parameters with one window centred on every
-  frame (stride 1); ``phase_parameters`` one window centred on the clip's middle frame. Training draws one random
+  frame (stride 1, DeepPhase) or, cheaper, from the one window centred on the clip's middle frame (``mode="clip"``,
+  phase carried along the clip); ``phase_parameters`` gives that middle window's parameters. Training draws one random
   pivot per clip and step; validation uses the middle frame. Clips are the 34-frame training windows, so windows
   near a clip end repeat its edge frames where DeepPhase would see the neighbouring frames of the whole take.
 """
@@ -100,7 +101,7 @@ class PeriodicityDisentanglement(Component):
         channels: int = 10,
         non_periodic: bool = True,
         input: Literal["velocity", "rotation"] = "velocity",
-        window: int = 31,
+        window: int = 33,
         fps: float = 15.0,
         hidden: int = 47,
         kernel: int | None = None,
@@ -186,10 +187,25 @@ class PeriodicityDisentanglement(Component):
         centre = torch.full((signal.shape[0], 1), signal.shape[1] // 2, device=signal.device)
         return self.parameters_of(self.encode(centred_windows(signal, centre, self.window)[:, 0]))
 
-    def sequence_parameters(self, x: torch.Tensor | dict[str, torch.Tensor]) -> PhaseParameters:
-        """Sequence (B, T, 141) or batch -> per-frame PhaseParameters (B, T, N), one window centred on each frame."""
+    def sequence_parameters(
+        self, x: torch.Tensor | dict[str, torch.Tensor], mode: Literal["sliding", "clip"] = "sliding"
+    ) -> PhaseParameters:
+        """Sequence (B, T, 141) or batch -> per-frame PhaseParameters (B, T, N).
+
+        ``"sliding"``: one window centred on every frame (DeepPhase; B*T encoder passes). ``"clip"``: the window
+        centred on frame c = T // 2 only; its A, F, B hold for every frame and its phase is carried to frame t as
+        S_t = S - F (t - c) / fps, wrapped to [-0.5, 0.5] (the same sinusoid seen from frame t; one pass per clip).
+        """
         signal = self._signal(x)
         b, t = signal.shape[:2]
+        if mode == "clip":
+            amp, frequency, offset, phase = self.phase_parameters(signal)
+            shift = (torch.arange(t, device=signal.device) - t // 2) / self.fps  # (T,) seconds
+            phase = phase[:, None] - frequency[:, None] * shift[None, :, None]
+            return PhaseParameters(*(p[:, None].expand(b, t, -1) for p in (amp, frequency, offset)),
+                                   phase - torch.round(phase))
+        if mode != "sliding":
+            raise ValueError(f"sequence_parameters mode must be 'sliding' or 'clip', got {mode!r}")
         centres = torch.arange(t, device=signal.device).expand(b, t)
         windows = centred_windows(signal, centres, self.window).flatten(0, 1)  # (B*T, W, 141)
         params = self.parameters_of(self.encode(windows))

@@ -12,12 +12,15 @@ normalised 141-d pose. The paper gives weight 1 for the parameter term and says 
 
 The pretrained stages (face generator, PD) are frozen: ``requires_grad`` False and kept in eval mode when the
 system is put in train mode; their weights come from ``face_checkpoint`` / ``pd_checkpoint`` or ``load_stage``.
-The PD's per-frame targets come from windows centred on every frame of the clip (``sequence_parameters``).
+The PD's per-frame targets (``PeriodicityDisentanglement.sequence_parameters``): ``pd_targets="clip"`` (default) uses
+the one window centred on the clip and carries its phase along the clip, ``"sliding"`` one window per frame (DeepPhase's
+per-frame labels, ~T times the PD cost: ~5 s per 256 x 34 batch on 2 CPU cores with the default PD). The paper does not say which.
 """
 from __future__ import annotations
 
 import pickle
 from pathlib import Path
+from typing import Literal
 
 import torch
 from lightning.pytorch.cli import OptimizerCallable
@@ -48,12 +51,15 @@ class HIP(System):
         pd_checkpoint: Path | None = None,
         velocity_weight: float = 1.0,
         parameter_weight: float = 1.0,
+        pd_targets: Literal["clip", "sliding"] = "clip",
         optimizer: OptimizerCallable = torch.optim.Adam,
     ) -> None:
         super().__init__()
         self.save_hyperparameters()
         if (pd is None) != (enhancer is None):
             raise ValueError("HIP needs both pd and enhancer (P on) or neither (P off); the enhancer learns PD targets")
+        if pd_targets not in ("clip", "sliding"):
+            raise ValueError(f"pd_targets must be 'clip' or 'sliding', got {pd_targets!r}")
         if pd is not None and enhancer.channels != pd.channels:
             raise ValueError(f"enhancer.channels={enhancer.channels} must equal pd.channels={pd.channels}")
         if fusion.face_dim != (face.hidden if face is not None else 0):
@@ -65,6 +71,7 @@ class HIP(System):
         self.fusion, self.body, self.hands = fusion, body, hands
         self.face, self.pd, self.enhancer = face, pd, enhancer
         self.velocity_weight, self.parameter_weight, self.optimizer = velocity_weight, parameter_weight, optimizer
+        self.pd_targets = pd_targets
         for stage in self.frozen_stages:
             stage.requires_grad_(False)
             stage.eval()
@@ -128,7 +135,7 @@ class HIP(System):
         losses["loss"] = losses["reconstruction"]
         if self.enhancer is not None:
             with torch.no_grad():
-                targets = self.pd.sequence_parameters(batch)
+                targets = self.pd.sequence_parameters(batch, self.pd_targets)
             losses["parameters"] = self.enhancer.loss(out["phase"], targets)
             losses["loss"] = losses["loss"] + self.parameter_weight * losses["parameters"]
         return losses
