@@ -41,7 +41,9 @@ def mfcc_alone(wave: np.ndarray) -> np.ndarray:
 def unshared_pipeline(wave: np.ndarray) -> list[np.ndarray]:
     mfcc = mfcc_alone(wave)
     return [
-        mfcc, librosa.feature.delta(mfcc, order=1, mode="nearest"), librosa.feature.delta(mfcc, order=2, mode="nearest"),
+        mfcc,
+        librosa.feature.delta(mfcc, order=1, mode="nearest"),
+        librosa.feature.delta(mfcc, order=2, mode="nearest"),
         librosa.feature.rms(y=wave, frame_length=N_FFT, hop_length=HOP),
         librosa.onset.onset_strength(y=wave, sr=SR, n_fft=N_FFT, hop_length=HOP, n_mels=64),
         librosa.yin(y=wave, fmin=65.0, fmax=500.0, sr=SR, frame_length=PITCH_FRAME, hop_length=PITCH_HOP),

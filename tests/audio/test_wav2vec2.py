@@ -36,7 +36,8 @@ def test_frames_are_interpolated_at_pose_times_from_the_model_output(tiny_dir):
     with torch.no_grad():
         hidden = enc.model(torch.from_numpy(wave)[None]).last_hidden_state[0].numpy()
     position = (np.arange(15) / 30.0 * SR - 9.5) / 10  # frame k centred at sample 10 k + 9.5
-    expected = np.stack([np.interp(np.clip(position, 0, None), np.arange(len(hidden)), hidden[:, d]) for d in range(32)], 1)
+    grid = np.arange(len(hidden))
+    expected = np.stack([np.interp(np.clip(position, 0, None), grid, hidden[:, d]) for d in range(32)], axis=1)
     assert out.shape == (15, 32) and out.dtype == np.float32
     np.testing.assert_allclose(out, expected, rtol=1e-5, atol=1e-6)
 

@@ -72,13 +72,12 @@ class Wav2Vec2Features(AudioEncoder):
         if layer is not None and not 0 <= layer <= layers:
             raise ValueError(f"layer must be in 0..{layers} for {self.model_dir}, got {layer}")
         self.layer, self.normalize, self.device = layer, normalize, torch.device(device)
-        kernels, strides = config.get("conv_kernel", [10, 3, 3, 3, 3, 2, 2]), config.get("conv_stride", [5, 2, 2, 2, 2, 2, 2])
+        kernels = config.get("conv_kernel", [10, 3, 3, 3, 3, 2, 2])  # transformers' defaults (the base model)
+        strides = config.get("conv_stride", [5, 2, 2, 2, 2, 2, 2])
         self.stride = math.prod(strides)
         self.receptive_field = 1 + sum((k - 1) * math.prod(strides[:i]) for i, k in enumerate(kernels))
-        self._fingerprint = hashlib.sha256(
-            json.dumps(config, sort_keys=True).encode()
-            + str([(n, (self.model_dir / n).stat().st_size) for n in _WEIGHT_FILES if (self.model_dir / n).is_file()]).encode()
-        ).hexdigest()[:16]
+        weights = [(n, (self.model_dir / n).stat().st_size) for n in _WEIGHT_FILES if (self.model_dir / n).is_file()]
+        self._fingerprint = hashlib.sha256((json.dumps(config, sort_keys=True) + str(weights)).encode()).hexdigest()[:16]
         try:
             from transformers import Wav2Vec2Model
         except ImportError as error:
@@ -109,4 +108,5 @@ class Wav2Vec2Features(AudioEncoder):
         hidden = output.last_hidden_state if self.layer is None else output.hidden_states[self.layer]
         frames = hidden[0].float().cpu().numpy()  # (K, dim)
         first_centre = (self.receptive_field - 1) / 2 / self.sample_rate
-        return resample_to_pose_frames(frames, first_centre, self.stride / self.sample_rate, n_frames, self.fps, "linear")
+        hop = self.stride / self.sample_rate
+        return resample_to_pose_frames(frames, first_centre, hop, n_frames, self.fps, mode="linear")
