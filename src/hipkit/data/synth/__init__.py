@@ -1,0 +1,110 @@
+"""The embedded corpus: a small synthetic BEAT v1 (English, speakers 2, 4, 6, 8) in BEAT's exact on-disk format.
+
+``synthesize(out, minutes=14.0, seed=0, progress=True) -> out`` writes
+``<out>/<speaker_id>/<spk>_<name>_<type>_<take>_<take>.{bvh,json,wav,TextGrid,csv,txt}`` and, last,
+``<out>/synth.json`` (generator version, seed, minutes, file list). A rerun into a folder whose manifest matches
+does nothing (missing files are rewritten); a folder holding a different corpus is refused. Same seed -> byte-identical files.
+
+Generative process (per file; every random draw comes from ``SeedSequence([seed, speaker, type, take])``):
+
+1. **Takes** (``takes``): per speaker a fixed pool of speech takes ``0_k`` and conversation takes ``1_k`` chosen
+   under BEAT's split rule (test / val / train) so every split and all 8 emotions appear; the take index sets the
+   emotion as in BEAT (0-64 neutral, 65-72 happiness, ... 111-118 disgust; conversations neutral). All files of a
+   corpus share one length: total minutes / file count (default 14 min -> 36 files of 23.25 s, 24 train).
+2. **Speech timeline** (``timeline``, ``lexicon``): phrases of 3-10 words from a 382-word vocabulary (function
+   words, content words, deictic / iconic / metaphoric keywords), split into syllables with lexical stress,
+   separated by pauses; per syllable a vowel, an onset consonant, loudness and pitch-accent strength. Speaker
+   (tempo, pauses) and emotion (rate) shape the timing. The word intervals are exactly the TextGrid.
+3. **Audio** (``speech``): source-filter synthesis at 16 kHz: a sawtooth voice at a pitch contour (speaker f0 and
+   range, emotion shift / range, phrase declination, accent bumps, jitter), loudness envelopes per vowel, three
+   formant resonators per vowel, noise for fricatives and plosive bursts, a -54 dB floor in pauses.
+4. **Gesture events** (``timeline``): keywords get keyword gestures over the word (semantic TXT codes 02-10 with a
+   level l/m/h); other pitch accents get beat strokes (``01_beat``) at the speaker's beat rate; strong accents are
+   emphasis events shared by face (brow raise) and body (nod, torso lean).
+5. **Motion** (``motion``, ``gestures``, ``rest_pose``), 120 fps, 75 joints / 228 channels, degrees: rest vs.
+   speaking posture by speech activity (rest pose in pauses) + emotion posture; a periodic part (torso / root
+   sway and arm oscillation at speaker-specific frequencies, 3 harmonics, speaker-fixed phases, slow drift); a
+   non-periodic part (beat strokes whose wrist speed peaks at the stressed-syllable onset, point / shape /
+   open-palm keyword gestures, emphasis nods); fingers curling with the hand gesture; low-passed noise.
+6. **Face** (``face``), 60 fps, 52 ARKit shapes: jaw / lips follow the syllable envelope and vowel shape (lip
+   sync), plosive closures, blinks, gaze wander, brow raises on emphasis events, emotion baseline expressions.
+7. **Annotations** (``writers``): emotion CSV (one interval, score = class), semantic TXT (gesture intervals and
+   codes), TextGrid (word tier).
+
+Speaker styles (``styles``): voice pitch and range, tempo, loudness, formant scale, body size, dominant hand, sway
+and arm frequencies, gesture size, beat rate, facial expressiveness, pause length. Emotion styles modulate voice
+(pitch, range, energy, rate), motion (energy, speed, posture, tremor) and face (baseline blendshapes).
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from hipkit.data.bvh import write_bvh
+
+from .face import ARKIT_NAMES, synthesize_face
+from .face import FPS as FACE_FPS
+from .motion import FPS as MOTION_FPS
+from .motion import synthesize_motion
+from .rest_pose import beat_skeleton
+from .speech import SAMPLE_RATE, synthesize_speech
+from .styles import EMOTION_STYLES, EMOTIONS, SPEAKER_STYLES
+from .takes import TakePlan, plan_corpus
+from .timeline import make_timeline
+from .writers import write_emotion_csv, write_face_json, write_semantic_txt, write_text, write_textgrid, write_wav
+
+__all__ = ["DEFAULT_MINUTES", "EXTENSIONS", "MANIFEST", "VERSION", "synthesize", "synthesize_take"]
+
+VERSION = 1
+DEFAULT_MINUTES = 14.0
+MANIFEST = "synth.json"
+EXTENSIONS = (".bvh", ".json", ".wav", ".TextGrid", ".csv", ".txt")
+
+
+def synthesize_take(out: Path, plan: TakePlan, seed: int) -> None:
+    """Write the six files of one take under ``out / <speaker>``."""
+    speaker, emotion = SPEAKER_STYLES[plan.speaker], EMOTION_STYLES[plan.emotion]
+    streams = [np.random.default_rng(s) for s in
+               np.random.SeedSequence([seed, plan.speaker, plan.kind, plan.take]).spawn(4)]
+    timeline = make_timeline(streams[0], plan.duration, speaker, emotion, conversation=plan.kind == 1)
+    folder = out / str(plan.speaker)
+    folder.mkdir(parents=True, exist_ok=True)
+    base = folder / plan.stem
+    write_wav(base.with_suffix(".wav"), synthesize_speech(streams[1], timeline, speaker, emotion), SAMPLE_RATE)
+    motion = synthesize_motion(streams[2], timeline, plan.speaker, speaker, emotion)
+    write_bvh(base.with_suffix(".bvh"), beat_skeleton(speaker.body_scale), motion, 1.0 / MOTION_FPS)
+    face = synthesize_face(streams[3], timeline, speaker, emotion)
+    write_face_json(base.with_suffix(".json"), ARKIT_NAMES, face, FACE_FPS)
+    write_textgrid(base.with_suffix(".TextGrid"), timeline.words, timeline.duration)
+    write_emotion_csv(base.with_suffix(".csv"), EMOTIONS[plan.emotion], plan.emotion, timeline.duration)
+    write_semantic_txt(base.with_suffix(".txt"), timeline.gestures)
+
+
+def synthesize(out: str | Path, minutes: float = DEFAULT_MINUTES, seed: int = 0, progress: bool = True) -> Path:
+    """Synthesise the corpus (about ``minutes`` minutes of audio in total) into ``out``; returns ``out``."""
+    out = Path(out)
+    wanted = {"generator": "hipkit.data.synth", "version": VERSION, "seed": int(seed), "minutes": float(minutes)}
+    plans = plan_corpus(minutes)
+    files = [f"{p.speaker}/{p.stem}{ext}" for p in plans for ext in EXTENSIONS]
+    manifest = out / MANIFEST
+    if manifest.exists():
+        try:
+            found = json.loads(manifest.read_text(encoding="utf-8"))
+        except json.JSONDecodeError as error:
+            raise ValueError(f"{manifest}: not valid JSON ({error}); delete it to resynthesise the corpus") from None
+        if {key: found.get(key) for key in wanted} != wanted:
+            raise FileExistsError(f"{out} already holds a synthetic corpus made with "
+                                  f"{ {k: found.get(k) for k in wanted} }, not {wanted}; choose another output "
+                                  "folder or delete this one")
+        if all((out / name).is_file() for name in files):
+            return out  # complete: nothing to do (a file was deleted: fall through and rewrite them all)
+    out.mkdir(parents=True, exist_ok=True)
+    for plan in tqdm(plans, desc="synthesising BEAT-format corpus", unit="take", disable=not progress):
+        synthesize_take(out, plan, seed)
+    takes = [{"stem": p.stem, "speaker": p.speaker, "split": p.split, "emotion": p.emotion, "seconds": p.duration}
+             for p in plans]
+    write_text(manifest, json.dumps({**wanted, "takes": takes, "files": files}, indent=1) + "\n")
+    return out
