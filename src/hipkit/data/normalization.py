@@ -133,12 +133,12 @@ class StatsInput:
 
 
 def _to_stats(pose: tuple, face: tuple, audio: tuple, mode: str, floor: float) -> NormStats:
-    def tensor(std_or_mean: np.ndarray, clamp: bool) -> torch.Tensor:
-        values = np.maximum(std_or_mean, floor) if clamp else std_or_mean
+    """(mean, std) pairs -> NormStats, std raised to ``floor`` (0 = unchanged)."""
+    def tensor(values: np.ndarray) -> torch.Tensor:
         return torch.from_numpy(values.astype(np.float32))
 
-    return NormStats(tensor(pose[0], False), tensor(pose[1], True), tensor(face[0], False), tensor(face[1], True),
-                     float(audio[0][0]), float(max(audio[1][0], floor)), mode)
+    return NormStats(tensor(pose[0]), tensor(np.maximum(pose[1], floor)), tensor(face[0]),
+                     tensor(np.maximum(face[1], floor)), float(audio[0][0]), float(max(audio[1][0], floor)), mode)
 
 
 def compute_norm_stats(files: Iterable[StatsInput], mode: NormMode) -> NormStats:
