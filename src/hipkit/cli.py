@@ -30,6 +30,7 @@ FUNCTION_COMMANDS: dict[str, tuple[str, str | dict[str, str]]] = {
     "data": ("data synth: write the embedded BEAT-format corpus; data prepare: build the preprocessing cache",
              {"synth": "hipkit.data.synth:synthesize", "prepare": "hipkit.data.datamodule:prepare"}),
     "list": ("list registered components by kind", "hipkit.cli:list_plugins"),
+    "ablate": ("train the variants of an ablation plan, write its results table", "hipkit.ablation.runner:ablate"),
     "evaluate": ("score a folder of generated motion against ground truth", "hipkit.evaluate:evaluate"),
 }
 

@@ -1,0 +1,163 @@
+"""``hipkit ablate --plan PLAN.yaml``: train every variant of a plan, one ``hipkit fit`` subprocess each, then
+write and print the results table.
+
+- Every selected variant is first checked by a dry parse (``hipkit.ablation.dry_parse``); if any fails, all
+  failures are reported with jsonargparse's message and nothing runs.
+- Runs go to ``<runs>/<plan>/<variant>/`` (``.../<variant>/seed<k>/`` with ``--seeds K > 1``, each run given
+  ``--seed_everything k``; with one seed the recipe's own seed is kept). The child's output goes to ``log.txt`` there.
+- Resumable: a run with ``test_metrics.json`` is skipped; an interrupted one resumes from its ``last.ckpt`` (done by
+  ``hipkit fit``); a failed one is reported (exit code, tail of its log) and the others still run.
+- wandb: each child gets ``WANDB_RUN_GROUP=<plan>``, ``WANDB_JOB_TYPE=ablation``, ``WANDB_TAGS=<plan>,<variant>``
+  (wandb reads them in ``wandb.init``; the run's name is its run name ``<plan>/<variant>``); at the end a run of
+  job type ``ablation-summary`` logs the results table. ``WANDB_MODE`` (offline by default) is honoured.
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from hipkit.ablation.plan import Plan, PlanError, Variant, load_plan
+from hipkit.ablation.table import METRICS_FILE, Row, collect, flat_rows, write_results
+from hipkit.runs import runs_root
+
+LOG_FILE = "log.txt"
+TAIL_LINES = 20
+
+
+def run_names(plan: Plan, variant: Variant, seeds: int) -> list[tuple[str, int | None]]:
+    """(run name, seed or None) of each run of a variant."""
+    if seeds == 1:
+        return [(f"{plan.name}/{variant.name}", None)]
+    return [(f"{plan.name}/{variant.name}/seed{seed}", seed) for seed in range(seeds)]
+
+
+def fit_command(plan: Plan, variant: Variant, run_name: str, seed: int | None) -> list[str]:
+    seed_args = [] if seed is None else ["--seed_everything", str(seed)]
+    return [sys.executable, "-m", "hipkit", "fit", *plan.fit_args(variant), "--run_name", run_name, *seed_args]
+
+
+def child_env(plan: Plan, variant: Variant, root: Path) -> dict[str, str]:
+    """The environment of a variant's subprocess: the runs folder and the wandb grouping."""
+    return {**os.environ, "HIPKIT_RUNS": str(root.resolve()), "WANDB_RUN_GROUP": plan.name,
+            "WANDB_JOB_TYPE": "ablation", "WANDB_TAGS": f"{plan.name},{variant.name}"}
+
+
+def _jsonargparse_message(text: str) -> str:
+    """The error part of a parser failure (from the ``error:`` line on), without the usage lines."""
+    lines = text.splitlines()
+    start = next((i for i, line in enumerate(lines) if line.startswith("error:")), 0)
+    return "\n".join(lines[start:]).strip() or "(no message)"
+
+
+def check_variants(plan: Plan, variants: list[Variant], root: Path) -> dict[str, str]:
+    """Dry-parse every variant in one subprocess; return {variant: printed config}.
+
+    Raises PlanError naming every variant that does not parse, with jsonargparse's message.
+    """
+    requests = {v.name: plan.fit_args(v) + ["--run_name", run_names(plan, v, 1)[0][0]] for v in variants}
+    with tempfile.TemporaryDirectory(prefix="hipkit-ablate-") as tmp:
+        request, result = Path(tmp) / "request.json", Path(tmp) / "result.json"
+        request.write_text(json.dumps(requests))
+        done = subprocess.run([sys.executable, "-m", "hipkit.ablation.dry_parse", str(request), str(result)],
+                              env=child_env(plan, variants[0], root), capture_output=True, text=True)
+        if not result.is_file():
+            raise RuntimeError(f"the dry parse of {plan.path} crashed (exit {done.returncode}):\n{done.stderr[-4000:]}")
+        answers = json.loads(result.read_text())
+    failed = {name: a["error"] for name, a in answers.items() if not a["ok"]}
+    if failed:
+        report = "\n".join(f"  variant {name!r}:\n    " + _jsonargparse_message(error).replace("\n", "\n    ")
+                           for name, error in failed.items())
+        raise PlanError(f"{plan.path}: {len(failed)} of {len(variants)} variant(s) do not parse; nothing was run.\n"
+                        f"{report}")
+    return {name: a["config"] for name, a in answers.items()}
+
+
+def _tail(path: Path, lines: int = TAIL_LINES) -> str:
+    return "\n".join(path.read_text(errors="replace").splitlines()[-lines:])
+
+
+def run_variant(command: list[str], env: dict[str, str], run_dir: Path) -> int:
+    """Run one ``hipkit fit``; its output is appended to ``<run_dir>/log.txt``. Returns the exit code."""
+    run_dir.mkdir(parents=True, exist_ok=True)
+    with (run_dir / LOG_FILE).open("a") as log:
+        log.write(f"=== {time.strftime('%Y-%m-%d %H:%M:%S')} {' '.join(command)}\n")
+        log.flush()
+        return subprocess.run(command, env=env, stdout=log, stderr=subprocess.STDOUT).returncode
+
+
+def log_summary(plan: Plan, rows: list[Row], folder: Path) -> None:
+    """One wandb run (job type ``ablation-summary``, group = plan) holding the results table."""
+    import wandb
+
+    os.environ.setdefault("WANDB_MODE", "offline")
+    columns, data = flat_rows(plan, rows)
+    with wandb.init(project=os.environ.get("WANDB_PROJECT", "hipkit"), group=plan.name, job_type="ablation-summary",
+                    name=f"{plan.name}/results", dir=str(folder), reinit="create_new") as run:
+        run.log({"results": wandb.Table(columns=columns, data=data)})
+
+
+def _select(plan: Plan, only: list[str] | None) -> list[Variant]:
+    if not only:
+        return list(plan.variants)
+    wanted = list(dict.fromkeys(only))
+    if unknown := [name for name in wanted if name not in plan.variant_names]:
+        raise PlanError(f"{plan.path}: --only names unknown variant(s) {', '.join(unknown)}; "
+                        f"variants: {', '.join(plan.variant_names)}")
+    return [v for v in plan.variants if v.name in wanted]
+
+
+def ablate(plan: Path, dry_run: bool = False, only: list[str] | None = None, seeds: int = 1,
+           runs: Path | None = None) -> Path:
+    """Run the variants of an ablation plan and write ``<runs>/<plan>/results.{md,csv,json}``.
+
+    Args:
+        plan: the plan YAML file (format: ``hipkit.ablation.plan``).
+        dry_run: only print each variant's resolved config; nothing is trained.
+        only: run only these variants (the table still shows every finished variant).
+        seeds: run each variant with seeds 0..seeds-1; the table shows mean ± std.
+        runs: the runs folder (default ``$HIPKIT_RUNS`` or ``runs/``).
+
+    Returns the plan's results folder. Exits with an error (after writing the table) if any variant failed.
+    """
+    if seeds < 1:
+        raise ValueError(f"seeds must be >= 1, got {seeds}")
+    plan = load_plan(plan)
+    variants = _select(plan, only)
+    root = Path(runs) if runs is not None else runs_root()
+    folder = root / plan.name
+    configs = check_variants(plan, variants, root)
+    if dry_run:
+        for variant in variants:
+            print(f"# === {plan.name}/{variant.name}: hipkit fit {' '.join(plan.fit_args(variant))}\n"
+                  f"{configs[variant.name]}", flush=True)
+        return folder
+    failures: dict[str, int] = {}
+    todo = [(v, name, seed) for v in variants for name, seed in run_names(plan, v, seeds)]
+    for index, (variant, name, seed) in enumerate(todo, 1):
+        run_dir, step = root / name, f"[ablate {index}/{len(todo)}] {name}"
+        if (run_dir / METRICS_FILE).is_file():
+            print(f"{step}: finished before, skipped", flush=True)
+            continue
+        print(f"{step}: running (log: {run_dir / LOG_FILE})", flush=True)
+        start = time.perf_counter()
+        code = run_variant(fit_command(plan, variant, name, seed), child_env(plan, variant, root), run_dir)
+        if code == 0 and (run_dir / METRICS_FILE).is_file():
+            print(f"{step}: done in {time.perf_counter() - start:.0f} s", flush=True)
+            continue
+        failures[variant.name] = code
+        why = f"exit {code}" if code else f"exit 0 but no {METRICS_FILE}: does the system define test_step?"
+        print(f"{step}: FAILED ({why}); last lines of {run_dir / LOG_FILE}:\n{_tail(run_dir / LOG_FILE)}",
+              flush=True)
+    rows = collect(plan, {v.name: [root / n for n, _ in run_names(plan, v, seeds)] for v in plan.variants}, failures)
+    print(write_results(plan, rows, folder, seeds), flush=True)
+    log_summary(plan, rows, folder)
+    if failures:
+        raise SystemExit(f"hipkit ablate: {len(failures)} variant(s) failed: "
+                         f"{', '.join(f'{n} (exit {c})' for n, c in failures.items())}; see their {LOG_FILE}; "
+                         f"results so far in {folder}")
+    return folder
