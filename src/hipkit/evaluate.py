@@ -1,0 +1,194 @@
+"""``hipkit evaluate``: score a folder of generated results against ground truth, without a model.
+
+Each result is matched to the ground-truth file with the same stem. A result is either
+- a BEAT-format BVH (``<stem>.bvh``; the 141 BEAT channels are extracted and resampled to ``fps`` exactly as BEAT's
+  preprocessing does) with an optional ARKit face JSON (``<stem>.json``, read at ``face_json_fps`` and kept every
+  ``face_json_fps / fps``-th frame), or
+- an ``.npz`` with ``pose`` (T, 141) degrees, optional ``face`` (T, F), ``face_names`` (F,) and ``semantic`` (T,).
+Prediction and ground truth are clipped to their common length (fidelity: BEAT's models emit the GT length).
+
+Metrics (names for ``metrics``): FGD (needs ``stats`` and ``fgd_weights``), SRGR (needs ``semantic`` in the GT
+npz), L1Diversity (of the predictions), BeatAlign (needs ``audio``: a folder of ``<stem>.wav`` at 16 kHz),
+LAD and FAD (need faces in both and blendshape names). ``metrics=None`` runs every metric the inputs allow.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from hipkit.data.annotations import read_face_json
+from hipkit.data.bvh import beat_frame_offset, extract_channels, read_bvh
+from hipkit.data.bvh_hierarchy import parse_hierarchy
+from hipkit.data.normalization import NormStats
+from hipkit.data.skeleton import BEAT141_CHANNELS, NUM_CHANNELS, POSE_DIM
+from hipkit.data.wav import load_wave
+
+METRICS = ("FGD", "SRGR", "L1Diversity", "BeatAlign", "LAD", "FAD")
+
+
+@dataclass
+class Result:
+    """One file: pose (T, 141) degrees; optional face (T, F) with its names and semantic (T,)."""
+
+    pose: np.ndarray
+    face: np.ndarray | None = None
+    face_names: list[str] | None = None
+    semantic: np.ndarray | None = None
+
+
+def _read_bvh_pose(path: Path, fps: float) -> np.ndarray:
+    """BEAT BVH -> (T, 141) degrees at ``fps``, keeping BEAT's rows (file lines ``i % every == 0``)."""
+    with open(path, "rb") as handle:
+        lines = (raw.decode("utf-8", errors="replace").rstrip("\r\n") for raw in handle)
+        _, _, frame_time, header_lines = parse_hierarchy(lines, str(path))
+    every = round(1.0 / (fps * frame_time)) if frame_time > 0 else 0
+    if every < 1 or abs(every * frame_time * fps - 1.0) > 1e-3:
+        raise ValueError(f"{path}: Frame Time {frame_time} s is not a whole multiple of 1/{fps} s")
+    motion = read_bvh(path, every=every, offset=beat_frame_offset(header_lines, every)).motion
+    if motion.shape[1] != NUM_CHANNELS:
+        raise ValueError(f"{path}: expected BEAT's {NUM_CHANNELS}-channel skeleton, got {motion.shape[1]} channels")
+    return extract_channels(motion, BEAT141_CHANNELS)
+
+
+def load_result(folder: Path, stem: str, fps: float = 15.0, face_json_fps: float = 60.0) -> Result:
+    """Read ``folder/<stem>.npz`` or ``folder/<stem>.bvh`` (+ ``<stem>.json``)."""
+    npz, bvh, face_json = (folder / f"{stem}{ext}" for ext in (".npz", ".bvh", ".json"))
+    if npz.is_file():
+        with np.load(npz, allow_pickle=False) as data:
+            if "pose" not in data:
+                raise ValueError(f"{npz}: no 'pose' array (expected (T, {POSE_DIM}) degrees)")
+            get = lambda key: np.asarray(data[key], np.float64) if key in data else None  # noqa: E731
+            names = [str(n) for n in data["face_names"]] if "face_names" in data else None
+            result = Result(get("pose"), get("face"), names, get("semantic"))
+    elif bvh.is_file():
+        result = Result(_read_bvh_pose(bvh, fps))
+        if face_json.is_file():
+            track = read_face_json(face_json)
+            result.face = track.weights[:: round(face_json_fps / fps)].astype(np.float64)
+            result.face_names = track.names
+    else:
+        raise ValueError(f"{folder}: no {stem}.npz or {stem}.bvh")
+    if result.pose.ndim != 2 or result.pose.shape[1] != POSE_DIM:
+        raise ValueError(f"{folder / stem}: pose must be (T, {POSE_DIM}), got {result.pose.shape}")
+    for field in ("face", "semantic"):
+        value = getattr(result, field)
+        if value is not None and len(value) < len(result.pose) - 1:
+            raise ValueError(f"{folder / stem}: {field} has {len(value)} frames, pose has {len(result.pose)}")
+    return result
+
+
+def _stems(folder: Path) -> list[str]:
+    if not folder.is_dir():
+        raise ValueError(f"{folder}: not a folder")
+    stems = sorted({p.stem for p in folder.iterdir() if p.suffix in (".npz", ".bvh")})
+    if not stems:
+        raise ValueError(f"{folder}: no .npz or .bvh results")
+    return stems
+
+
+def _build_metrics(names: list[str], mode: str, fgd_weights: Path | None, face_names: list[str] | None) -> dict:
+    from hipkit.components.fgd_autoencoder import FGDAutoencoder
+    from hipkit.metrics.beat_align import BeatAlign
+    from hipkit.metrics.diversity import L1Diversity
+    from hipkit.metrics.face import FAD, LAD
+    from hipkit.metrics.fgd import FGD
+    from hipkit.metrics.srgr import SRGR
+
+    built = {}
+    for name in names:
+        if name == "FGD":
+            encoder = FGDAutoencoder()
+            encoder.load_official(fgd_weights)
+            built[name] = FGD(encoder, mode=mode)
+        elif name == "LAD":
+            if face_names is None:
+                raise ValueError("LAD needs blendshape names: a face JSON, 'face_names' in the npz, or --face_names")
+            built[name] = LAD(face_names)
+        elif name == "FAD":
+            built[name] = FAD()
+        else:
+            built[name] = {"SRGR": SRGR, "L1Diversity": L1Diversity, "BeatAlign": BeatAlign}[name](mode=mode)
+    return built
+
+
+def evaluate(
+    pred: Path,
+    gt: Path,
+    metrics: list[str] | None = None,
+    mode: str = "official",
+    stats: Path | None = None,
+    fgd_weights: Path | None = None,
+    audio: Path | None = None,
+    face_names: list[str] | None = None,
+    fps: float = 15.0,
+    face_json_fps: float = 60.0,
+) -> dict[str, float]:
+    """Score every result in ``pred`` against the same-named file in ``gt``; returns {metric name: value}.
+
+    Args:
+        pred: folder of generated results (``.npz`` or ``.bvh`` + ``.json``).
+        gt: folder of ground-truth files with the same stems.
+        metrics: names among FGD, SRGR, L1Diversity, BeatAlign, LAD, FAD (default: all the inputs allow).
+        mode: ``official`` (BEAT code, quirks kept) or ``corrected`` (see each metric's docstring).
+        stats: hipkit ``NormStats`` ``.npz``: pose mean/std to normalise poses for FGD; in official mode its audio
+            mean/std also normalise the waveform for BeatAlign, as BEAT's test did (quirk Q6).
+        fgd_weights: the released ``ae_300.bin`` (or a state dict in its layout).
+        audio: folder of ``<stem>.wav`` 16 kHz waveforms, aligned with the motion (for BeatAlign).
+        face_names: blendshape names when the files do not carry them (LAD).
+        fps: pose frame rate to evaluate at (15 for BEAT v1).
+        face_json_fps: frame rate of face JSON files (BEAT: 60).
+    """
+    pred, gt = Path(pred), Path(gt)
+    stems = _stems(pred)
+    missing = [s for s in stems if not ((gt / f"{s}.npz").is_file() or (gt / f"{s}.bvh").is_file())]
+    if missing:
+        raise ValueError(f"{gt}: no ground truth for {len(missing)} result(s): {missing[:5]}")
+    pairs = [(load_result(pred, s, fps, face_json_fps), load_result(gt, s, fps, face_json_fps)) for s in stems]
+    names = face_names or next((r.face_names for p in pairs for r in p if r.face_names), None)
+    if metrics is None:
+        available = {
+            "FGD": stats is not None and fgd_weights is not None,
+            "SRGR": all(g.semantic is not None for _, g in pairs),
+            "L1Diversity": True,
+            "BeatAlign": audio is not None,
+            "LAD": names is not None and all(p.face is not None and g.face is not None for p, g in pairs),
+            "FAD": all(p.face is not None and g.face is not None for p, g in pairs),
+        }
+        metrics = [m for m in METRICS if available[m]]
+    unknown = [m for m in metrics if m not in METRICS]
+    if unknown:
+        raise ValueError(f"unknown metric(s) {unknown}; valid names: {', '.join(METRICS)}")
+    if "FGD" in metrics and (stats is None or fgd_weights is None):
+        raise ValueError("FGD needs --stats (pose mean/std) and --fgd_weights (ae_300.bin)")
+    norm = NormStats.load(Path(stats)) if stats is not None else None
+    built = _build_metrics(metrics, mode, fgd_weights, names)
+    for stem, (p, g) in zip(stems, pairs):
+        _update(built, stem, p, g, norm, audio, mode)
+    return {name: float(metric.compute()) for name, metric in built.items()}
+
+
+def _update(built, stem, p: Result, g: Result, norm, audio, mode) -> None:
+    length = min(len(p.pose), len(g.pose))
+    pose_p, pose_g = (torch.from_numpy(x[:length])[None] for x in (p.pose, g.pose))
+    for name, metric in built.items():
+        if name == "FGD":
+            metric.update(norm.normalize_pose(pose_p.float()), norm.normalize_pose(pose_g.float()))
+        elif name == "SRGR":
+            if g.semantic is None:
+                raise ValueError(f"SRGR: ground truth {stem} has no 'semantic' scores")
+            metric.update(pose_p, pose_g, torch.from_numpy(g.semantic[:length])[None])
+        elif name == "L1Diversity":
+            metric.update(pose_p)
+        elif name == "BeatAlign":
+            wave = load_wave(Path(audio) / f"{stem}.wav")
+            if mode == "official" and norm is not None:
+                wave = (wave - norm.audio_mean) / norm.audio_std
+            metric.update(pose_p, torch.from_numpy(wave)[None])
+        else:
+            if p.face is None or g.face is None:
+                raise ValueError(f"{name}: {stem} has no face in the {'prediction' if p.face is None else 'ground truth'}")
+            frames = min(len(p.face), len(g.face))
+            metric.update(torch.from_numpy(p.face[:frames])[None], torch.from_numpy(g.face[:frames])[None])
