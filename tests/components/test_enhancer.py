@@ -1,0 +1,69 @@
+import pytest
+import torch
+
+from hipkit.components.enhancer import BlendedLinear, PeriodicEnhancer
+from hipkit.components.periodicity import PhaseParameters
+
+
+def test_blended_linear_applies_the_weight_blended_matrix():
+    torch.manual_seed(0)
+    layer = BlendedLinear(experts=3, in_dim=4, out_dim=2)
+    with torch.no_grad():
+        layer.bias.normal_()
+    x, w = torch.randn(5, 4), torch.softmax(torch.randn(5, 3), dim=-1)
+    expected = torch.stack([
+        x[m] @ sum(w[m, e] * layer.weight[e] for e in range(3)) + sum(w[m, e] * layer.bias[e] for e in range(3))
+        for m in range(5)
+    ])
+    torch.testing.assert_close(layer(x, w), expected)
+    one_hot = torch.eye(3)[[1]].expand(5, 3)
+    torch.testing.assert_close(layer(x, one_hot), x @ layer.weight[1] + layer.bias[1])
+
+
+def test_blended_linear_init_bound_uses_the_product_of_widths():
+    layer = BlendedLinear(experts=2, in_dim=6, out_dim=4)
+    assert layer.weight.abs().max() <= (6.0 / 24) ** 0.5 and torch.equal(layer.bias, torch.zeros(2, 4))
+
+
+@pytest.mark.parametrize("gate_input", ["symbols", "phase", "manifold"])
+def test_shapes_and_gate_weights_sum_to_one(gate_input):
+    torch.manual_seed(0)
+    enhancer = PeriodicEnhancer(7, channels=3, lstm_hidden=8, experts=4, gate_hidden=8, expert_hidden=8,
+                                gate_input=gate_input)
+    element, params = enhancer(torch.randn(2, 12, 7))
+    assert element.shape == (2, 12, 141) and all(p.shape == (2, 12, 3) for p in params)
+    weights = enhancer.gate_weights(params)
+    assert weights.shape == (2, 12, 4)
+    torch.testing.assert_close(weights.sum(-1), torch.ones(2, 12))
+    assert len(enhancer.experts) == 3 and sum(isinstance(m, torch.nn.Linear) for m in enhancer.gate) == 3
+
+
+def test_gate_input_changes_what_the_gate_sees():
+    with pytest.raises(ValueError, match="gate_input"):
+        PeriodicEnhancer(7, gate_input="offset")
+    assert PeriodicEnhancer(7, channels=3, gate_input="phase").gate[1].in_features == 3
+    assert PeriodicEnhancer(7, channels=3, gate_input="manifold").gate[1].in_features == 6
+    assert PeriodicEnhancer(7, channels=3).gate[1].in_features == 12
+
+
+def test_parameter_loss_sums_mse_and_wraps_the_phase():
+    zeros = torch.zeros(1, 2, 1)
+    target = PhaseParameters(zeros, zeros, zeros, torch.full((1, 2, 1), -0.49))
+    predicted = PhaseParameters(zeros + 1, zeros + 2, zeros, torch.full((1, 2, 1), 0.49))
+    torch.testing.assert_close(PeriodicEnhancer.loss(predicted, target), torch.tensor(1.0 + 4.0 + 0.0 + 0.02**2))
+    torch.testing.assert_close(PeriodicEnhancer.loss(target, target), torch.tensor(0.0))
+
+
+def test_gradients_reach_every_enhancer_parameter():
+    torch.manual_seed(0)
+    enhancer = PeriodicEnhancer(7, channels=3, lstm_hidden=8, experts=4, gate_hidden=8, expert_hidden=8, dropout=0.0)
+    element, params = enhancer(torch.randn(2, 12, 7))
+    target = PhaseParameters(*(torch.randn(2, 12, 3) for _ in range(4)))
+    (element.pow(2).mean() + enhancer.loss(params, target)).backward()
+    missing = [n for n, p in enhancer.named_parameters() if p.grad is None or not p.grad.abs().sum() > 0]
+    assert missing == []
+
+
+def test_wrong_input_width_is_reported():
+    with pytest.raises(ValueError, match=r"h\^fus \(B, T, 7\)"):
+        PeriodicEnhancer(7)(torch.randn(2, 12, 6))
