@@ -1,0 +1,43 @@
+# Tab. 1 of the HIP paper: baselines and HIP on BEAT (4 speakers), official CaMN evaluation.
+# The paper's Diversity (10-13.5) is not on the scale of BEAT v1's L1 diversity; compare changes, not values.
+# Run: hipkit ablate --plan ablations/table1.yaml  (results in runs/table1/results.md)
+title: "Table 1: baselines and HIP on BEAT"
+metrics:
+  - {name: FGD, key: test/FGD, better: lower}
+  - {name: SRGR, key: test/SRGR, better: higher}
+  - {name: Diversity, key: test/L1Diversity, better: higher}
+  - {name: BeatAlign, key: test/BeatAlign, better: higher}
+reference: camn
+variants:
+  - name: s2g
+    configs: [../recipes/s2g.yaml]
+    labels: {Inputs: audio}
+    paper: {FGD: 232.6, SRGR: 0.133, Diversity: 10.33, BeatAlign: 0.725}
+  - name: trimodal
+    configs: [../recipes/trimodal.yaml]
+    labels: {Inputs: "audio, text"}
+    paper: {FGD: 176.2, SRGR: 0.196, Diversity: 12.17, BeatAlign: 0.766}
+  - name: habibie
+    configs: [../recipes/habibie.yaml]
+    labels: {Inputs: audio}
+    paper: {FGD: 183.2, SRGR: 0.208, Diversity: 13.05, BeatAlign: 0.730}
+  - name: a2g
+    configs: [../recipes/a2g.yaml]
+    labels: {Inputs: audio}
+    paper: {FGD: 125.8, SRGR: 0.192, Diversity: 10.52, BeatAlign: 0.767}
+  - name: camn
+    configs: [../recipes/camn.yaml]
+    labels: {Inputs: "audio, text, facial"}
+    paper: {FGD: 91.3, SRGR: 0.259, Diversity: 12.86, BeatAlign: 0.779}
+  - name: talkshow
+    configs: [../recipes/talkshow.yaml]
+    labels: {Inputs: audio}
+    paper: {FGD: 106.4, SRGR: 0.271, Diversity: 11.92, BeatAlign: 0.774}
+  - name: diffsheg
+    configs: [../recipes/diffsheg.yaml]
+    labels: {Inputs: audio}
+    paper: {FGD: 85.2, SRGR: 0.275, Diversity: 11.35, BeatAlign: 0.791}
+  - name: hip
+    configs: [../recipes/hip_full.yaml]
+    labels: {Inputs: "audio, text"}
+    paper: {FGD: 70.9, SRGR: 0.283, Diversity: 13.51, BeatAlign: 0.787}
