@@ -27,6 +27,7 @@ from hipkit.data.annotations import FaceTrack, face_names_for
 from hipkit.data.cache import PreprocessCache
 from hipkit.data.normalization import NormStats, StatsInput, compute_norm_stats
 from hipkit.data.prepare import BEAT_4_ENGLISH, POSE_FPS, PreparedCorpus, default_audio_encoder, prepare
+from hipkit.data.synth import DEFAULT_MINUTES
 from hipkit.data.windows import Track, Windows, WholeFiles
 
 
@@ -52,14 +53,14 @@ class BeatDataModule(L.LightningDataModule):
         cache_dir: preprocessing cache root.
         norm: ``official`` (BEAT's pooled stats over all splits) or ``corrected`` (train only, std >= 1e-8).
         skip_bad: skip and report bad files instead of stopping at the first.
-        max_files: keep only the first N takes of each split (tiny test runs).
+        max_files: keep only the first N takes of each (speaker, split) (tiny test runs).
     """
 
     def __init__(
         self,
         root: Path = Path("data/embedded"),
         synthesize_if_missing: bool = True,
-        synth_minutes: float = 10.0,
+        synth_minutes: float = DEFAULT_MINUTES,
         seed: int = 0,
         speakers: list[int] = BEAT_4_ENGLISH,
         face_dims: int = 51,
@@ -88,6 +89,7 @@ class BeatDataModule(L.LightningDataModule):
         self.batch_size, self.num_workers = batch_size, num_workers
         self.norm, self.skip_bad, self.max_files = norm, skip_bad, max_files
         self.audio_encoder = audio_encoder or default_audio_encoder()
+        self._corpus: PreparedCorpus | None = None
         self._datasets: dict[str, Dataset] = {}
         self._stats: NormStats | None = None
         self._vocab: Vocabulary | None = None
@@ -99,12 +101,12 @@ class BeatDataModule(L.LightningDataModule):
                        synth_minutes=self.synth_minutes, seed=self.seed, progress=progress)
 
     def prepare_data(self) -> None:
-        self._prepare(progress=True)
+        self._corpus = self._prepare(progress=True)
 
     def setup(self, stage: str | None = None) -> None:
         if self._datasets:
             return
-        corpus = self._prepare(progress=False)
+        corpus = self._corpus or self._prepare(progress=False)  # other ranks did not run prepare_data
         loaded = [(take, PreprocessCache.load(take.path)) for take in corpus.takes]
         file_names = [str(n) for n in loaded[0][1]["face_names"]]
         self._face_names = face_names_for(file_names, self.face_dims)

@@ -2,8 +2,8 @@
 
 The plain function behind ``hipkit data prepare`` and ``BeatDataModule.prepare_data``. With
 ``synthesize_if_missing`` a missing ``root`` is filled with the embedded synthetic corpus first
-(``hipkit.data.synth.synthesize``, progress bar). ``max_files`` keeps the first N takes of each split (in
-speaker, type, take order) for tiny runs. Bad takes raise a ``ValueError`` naming each file and problem, or with
+(``hipkit.data.synth.synthesize``, progress bar). ``max_files`` keeps the first N takes of each (speaker, split)
+(in type, take order) for tiny runs. Bad takes raise a ``ValueError`` naming each file and problem, or with
 ``skip_bad`` are left out and listed in ``PreparedCorpus.skipped`` (and the manifest, and one warning).
 """
 from __future__ import annotations
@@ -17,7 +17,7 @@ from tqdm import tqdm
 from hipkit.audio.base import AudioEncoder
 from hipkit.data.beat import AUDIO_RATE, POSE_FPS, BeatFile, discover, preprocess
 from hipkit.data.cache import PreprocessCache
-from hipkit.data.splits import SPLITS
+from hipkit.data.synth import DEFAULT_MINUTES, synthesize
 
 BEAT_4_ENGLISH = [2, 4, 6, 8]
 
@@ -53,9 +53,17 @@ def cache_settings(audio_encoder: AudioEncoder) -> dict:
 
 
 def _first_per_split(files: list[BeatFile], max_files: int | None) -> list[BeatFile]:
+    """The first ``max_files`` takes of each (speaker, split), in the files' order (all when None)."""
     if max_files is None:
         return files
-    return [f for split in SPLITS for f in [g for g in files if g.name.split == split][:max_files]]
+    seen: dict[tuple[int, str], int] = {}
+    kept = []
+    for file in files:
+        key = (file.name.speaker, file.name.split)
+        seen[key] = seen.get(key, 0) + 1
+        if seen[key] <= max_files:
+            kept.append(file)
+    return kept
 
 
 def ensure_corpus(root: Path, synthesize_if_missing: bool, synth_minutes: float, seed: int) -> None:
@@ -66,14 +74,12 @@ def ensure_corpus(root: Path, synthesize_if_missing: bool, synth_minutes: float,
         raise FileNotFoundError(f"data root {root} does not exist; point `root` at a BEAT v0.2.1 folder "
                                 "(<root>/<speaker>/<speaker>_<name>_<type>_<a>_<b>.bvh, ...) or set "
                                 "synthesize_if_missing: true to generate the embedded corpus there")
-    from hipkit.data.synth import synthesize
-
     synthesize(Path(root), minutes=synth_minutes, seed=seed, progress=True)
 
 
 def prepare(root: Path = Path("data/embedded"), cache_dir: Path = Path("data/cache"),
             speakers: list[int] = BEAT_4_ENGLISH, audio_encoder: AudioEncoder | None = None, skip_bad: bool = False,
-            max_files: int | None = None, synthesize_if_missing: bool = True, synth_minutes: float = 10.0,
+            max_files: int | None = None, synthesize_if_missing: bool = True, synth_minutes: float = DEFAULT_MINUTES,
             seed: int = 0, progress: bool = True) -> PreparedCorpus:
     """Preprocess the takes of ``speakers`` under ``root`` into ``cache_dir`` (reusing cached takes)."""
     ensure_corpus(root, synthesize_if_missing, synth_minutes, seed)
