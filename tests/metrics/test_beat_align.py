@@ -92,6 +92,7 @@ def test_metric_averages_files_unweighted_and_merges(fixed_onsets):
     assert a.compute().item() == pytest.approx((1.0 + shifted) / 2)
 
 
+@pytest.mark.filterwarnings("ignore:.*was called before the ``update``.*")
 def test_bad_input_errors():
     with pytest.raises(ValueError, match=r"pose \(B, T, D\) and audio \(B, S\)"):
         BeatAlign().update(torch.zeros(1, 100, 141), torch.zeros(2, 1000))

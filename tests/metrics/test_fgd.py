@@ -75,3 +75,17 @@ def test_fgd_errors():
     metric.update(torch.randn(1, 34, 5), torch.randn(1, 34, 5))  # one window per side
     with pytest.raises(ValueError, match="at least 2"):
         metric.compute()
+
+
+def test_real_features_kept_across_reset_when_asked():
+    torch.manual_seed(2)
+    encoder = LinearWindowEncoder()
+    pred, target = torch.randn(1, 90, 5), torch.randn(1, 90, 5) + 1.0
+    cached, fresh = FGD(encoder, reset_real_features=False), FGD(encoder)
+    cached.update(torch.randn(1, 90, 5), target)
+    cached.reset()
+    cached.update(pred)  # real statistics survive the reset
+    fresh.update(pred, target)
+    assert cached.compute().item() == pytest.approx(fresh.compute().item(), rel=1e-9)
+    fresh.reset()
+    assert fresh.real_n.item() == 0

@@ -20,6 +20,9 @@ class FGD(Metric):
     The encoder (e.g. ``FGDAutoencoder`` with ``load_official``) is **not** a registered submodule: it is absent
     from the metric's (and its owner's) ``state_dict``, so checkpoints stay small and strict loading is unaffected;
     it is moved lazily to the device of the inputs. It is put in eval mode with gradients off.
+
+    ``reset_real_features=False`` keeps the real statistics across ``reset()`` (e.g. validation epochs on fixed
+    ground truth); ``update(pred)`` then needs no target.
     """
 
     higher_is_better = False
@@ -27,7 +30,14 @@ class FGD(Metric):
     full_state_update = False
 
     def __init__(
-        self, encoder: nn.Module, window: int = 34, stride: int = 10, mode: str = "official", chunk: int = 1024, **kwargs
+        self,
+        encoder: nn.Module,
+        window: int = 34,
+        stride: int = 10,
+        mode: str = "official",
+        reset_real_features: bool = True,
+        chunk: int = 1024,
+        **kwargs,
     ) -> None:
         super().__init__(**kwargs)
         if mode not in MODES:
@@ -37,6 +47,7 @@ class FGD(Metric):
             raise ValueError("the FGD encoder needs an int `num_features` attribute (its feature width)")
         object.__setattr__(self, "_encoder", encoder.eval().requires_grad_(False))
         self.window, self.stride, self.mode, self.chunk, self.num_features = window, stride, mode, chunk, dim
+        self.reset_real_features = reset_real_features
         for side in ("real", "fake"):
             self.add_state(f"{side}_sum", torch.zeros(dim, dtype=torch.float64), dist_reduce_fx="sum")
             self.add_state(f"{side}_outer", torch.zeros(dim, dim, dtype=torch.float64), dist_reduce_fx="sum")
@@ -60,11 +71,20 @@ class FGD(Metric):
         setattr(self, f"{side}_outer", getattr(self, f"{side}_outer") + feats.T @ feats)
         setattr(self, f"{side}_n", getattr(self, f"{side}_n") + feats.shape[0])
 
-    def update(self, pred: torch.Tensor, target: torch.Tensor) -> None:
-        if pred.shape[0] != target.shape[0] or pred.shape[2:] != target.shape[2:]:
-            raise ValueError(f"FGD: pred {tuple(pred.shape)} and target {tuple(target.shape)} differ in batch or width")
+    def update(self, pred: torch.Tensor, target: torch.Tensor | None = None) -> None:
+        if target is not None and pred.shape[2:] != target.shape[2:]:
+            raise ValueError(f"FGD: pred {tuple(pred.shape)} and target {tuple(target.shape)} differ in pose width")
         self._accumulate("fake", self.features(pred))
-        self._accumulate("real", self.features(target))
+        if target is not None:
+            self._accumulate("real", self.features(target))
+
+    def reset(self) -> None:
+        if self.reset_real_features:
+            return super().reset()
+        kept = {name: getattr(self, name) for name in ("real_sum", "real_outer", "real_n")}
+        super().reset()
+        for name, value in kept.items():
+            setattr(self, name, value)
 
     def _statistics(self, side: str) -> tuple[torch.Tensor, torch.Tensor]:
         n = getattr(self, f"{side}_n")
