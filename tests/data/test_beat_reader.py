@@ -38,7 +38,9 @@ def test_discover_sorts_and_reports_problems(tmp_path):
         write_take(tmp_path / "2", stem, 2.0)
     (tmp_path / "2" / "2_scott_0_11_11.csv").unlink()
     write_take(tmp_path / "2", "4_lawrence_0_9_9", 2.0)
+    write_take(tmp_path / "2", "2_scott_0_119_119", 2.0)
     files, problems = discover(tmp_path, [2])
+    assert "type 0 take 119" in problems["2_scott_0_119_119"]
     assert [f.stem for f in files] == ["2_scott_0_9_9", "2_scott_0_10_10", "2_scott_1_2_2"]
     assert "missing companion file(s) ['2_scott_0_11_11.csv']" in problems["2_scott_0_11_11"]
     assert "speaker 4 inside the folder of speaker 2" in problems["4_lawrence_0_9_9"]

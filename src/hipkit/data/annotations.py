@@ -168,8 +168,8 @@ def _read_table(path: Path, separator: str | None, what: str) -> list[tuple[int,
         if line.strip():
             fields = line.split(",") if separator == "," else line.split(maxsplit=5)
             if len(fields) < 5:
-                raise ValueError(f"{path}:{number}: expected 'name{separator or ' '}start{separator or ' '}end"
-                                 f"{separator or ' '}duration{separator or ' '}score', got {line!r}")
+                raise ValueError(f"{path}:{number}: expected 5 fields (name, start, end, duration, score), "
+                                 f"got {line!r}")
             rows.append((number, fields))
     return rows
 

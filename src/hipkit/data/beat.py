@@ -104,7 +104,7 @@ def discover(root: Path, speakers: list[int]) -> tuple[list[BeatFile], dict[str,
                 name = BeatName.parse(bvh.stem)
                 if name.speaker != speaker:
                     raise ValueError(f"file of speaker {name.speaker} inside the folder of speaker {speaker}")
-                name.split  # noqa: B018 - fails early on takes outside the split table
+                split_of(name.speaker, name.kind, name.first, name.last, name.half)  # takes outside the table
             except ValueError as error:
                 problems[bvh.stem] = f"{bvh}: {error}"
                 continue

@@ -5,9 +5,10 @@ Layout: ``<cache_dir>/beat-<settings key>/`` holds ``settings.json``, ``<stem>-<
 
 - settings key = SHA-256 of the canonical JSON of every preprocessing setting (cache format version, frame rates,
   ``audio_encoder.settings()``, ...): a changed setting gives a new folder, never a silently reused one.
-- source key = SHA-256 over (modality, file name, size, mtime in ns) of the take's source files. Metadata, not
+- source key = SHA-256 over (modality, absolute path, size, mtime in ns) of the take's source files. Metadata, not
   content: hashing gigabytes of BVH/WAV on every run would cost minutes; an edited file changes its mtime. A file
-  touched without changes is re-preprocessed (safe); an edit that keeps size and mtime is not noticed.
+  touched without changes, or a moved corpus, is preprocessed again (safe); an edit that keeps size and mtime is
+  not noticed. Entries of older versions of a take stay in the folder (delete the folder to clean up).
 - Entries are written to a temp file in the same folder and ``os.replace``d: an interrupted run leaves either a
   whole entry or none, and the next run reuses the whole ones (resume). ``manifest.json`` (entries + skipped files)
   is written last, also atomically.
@@ -31,11 +32,11 @@ def _digest(value) -> str:
 
 
 def source_key(paths: dict[str, Path]) -> str:
-    """Hash of (modality, name, size, mtime_ns) of each source file."""
+    """Hash of (modality, absolute path, size, mtime_ns) of each source file."""
     rows = []
     for kind, path in sorted(paths.items()):
         stat = Path(path).stat()
-        rows.append([kind, Path(path).name, stat.st_size, stat.st_mtime_ns])
+        rows.append([kind, str(Path(path).resolve()), stat.st_size, stat.st_mtime_ns])
     return _digest(rows)
 
 
