@@ -162,3 +162,27 @@ def test_lightning_loop_logs_val_loss(tmp_path):
     assert not model.pd.training and not model.face.training
     predictions = trainer.predict(model, loader)
     assert predictions[0]["pose"].shape == (1, 12, 141)
+
+
+def test_config_with_short_class_names_instantiates_an_ablation():
+    from jsonargparse import ArgumentParser
+
+    from hipkit.registry import load_plugins
+
+    load_plugins()
+    parser = ArgumentParser()
+    parser.add_class_arguments(HIP, "model")
+    config = parser.parse_object({"model": {
+        "fusion": {"class_path": "FusionNet", "init_args": {"audio_dim": A, "vocab_size": V, "word_dim": 4,
+                                                            "hidden": H, "out_dim": H}},
+        "body": {"class_path": "BodyDecoder", "init_args": {"in_dim": H, "hidden": H}},
+        "hands": {"class_path": "HandDecoder", "init_args": {"in_dim": H, "hidden": H}},
+        "face": None,
+        "pd": {"class_path": "PeriodicityDisentanglement", "init_args": {"channels": 2, "window": 9, "hidden": H}},
+        "enhancer": {"class_path": "PeriodicEnhancer", "init_args": {"in_dim": H, "channels": 2}},
+        "optimizer": {"class_path": "torch.optim.Adam", "init_args": {"lr": 5e-4}},
+    }})
+    model = parser.instantiate_classes(config).model
+    assert model.face is None and model.pd.channels == 2
+    assert model.configure_optimizers().param_groups[0]["lr"] == 5e-4
+    assert model.predict_step(random_batch())["pose"].shape == (2, 12, 141)
