@@ -17,8 +17,6 @@ Fidelity notes:
 from __future__ import annotations
 
 import os
-from pathlib import Path
-
 import numpy as np
 
 from hipkit.data.bvh import BvhSkeleton, write_bvh
@@ -44,6 +42,34 @@ def rest_motion(template: BvhSkeleton, frames: int) -> np.ndarray:
     return motion
 
 
+def pose_motion(pose_deg: np.ndarray, template: BvhSkeleton, root_positions: np.ndarray | None = None,
+                where: str = "pose_motion") -> np.ndarray:
+    """(T, 141) degrees -> (T, C) motion rows of ``template``: the 141 values in place, every other channel at rest.
+
+    ``root_positions``: optional (T, 3) root X, Y, Z (template units, cm for BEAT); default the root's OFFSET.
+    Errors start with ``where``.
+    """
+    pose = np.asarray(pose_deg, dtype=np.float64)
+    if pose.ndim != 2 or pose.shape[1] != POSE_DIM or len(pose) == 0:
+        raise ValueError(f"{where}: pose_deg must be (frames >= 1, {POSE_DIM}) degrees, got {pose.shape}")
+    if not np.isfinite(pose).all():
+        raise ValueError(f"{where}: pose_deg has NaN or infinite values")
+    try:
+        columns = template.rotation_columns(BEAT141_JOINTS)
+    except ValueError as error:
+        raise ValueError(f"{where}: the template cannot hold BEAT-141 poses: {error}") from None
+    motion = rest_motion(template, len(pose))
+    motion[:, columns] = pose
+    if root_positions is not None:
+        root = np.asarray(root_positions, dtype=np.float64)
+        position_columns, axes = _position_axes(template)[0]
+        if root.shape != (len(pose), 3) or len(position_columns) != 3:
+            raise ValueError(f"{where}: root_positions must be ({len(pose)}, 3) and the template root needs 3 "
+                             f"position channels; got {root.shape} and {template.channels[0]}")
+        motion[:, position_columns] = root[:, axes]
+    return motion
+
+
 def write_pose_bvh(
     path: str | os.PathLike,
     pose_deg: np.ndarray,
@@ -55,26 +81,7 @@ def write_pose_bvh(
 
     ``root_positions``: optional (T, 3) root X, Y, Z (template units, cm for BEAT); default the root's OFFSET.
     """
-    path = Path(path)
-    pose = np.asarray(pose_deg, dtype=np.float64)
-    if pose.ndim != 2 or pose.shape[1] != POSE_DIM or len(pose) == 0:
-        raise ValueError(f"write_pose_bvh({path}): pose_deg must be (frames >= 1, {POSE_DIM}) degrees, "
-                         f"got {pose.shape}")
-    if not np.isfinite(pose).all():
-        raise ValueError(f"write_pose_bvh({path}): pose_deg has NaN or infinite values")
+    where = f"write_pose_bvh({path})"
     if not fps > 0:
-        raise ValueError(f"write_pose_bvh({path}): fps must be > 0, got {fps}")
-    try:
-        columns = template.rotation_columns(BEAT141_JOINTS)
-    except ValueError as error:
-        raise ValueError(f"write_pose_bvh({path}): the template cannot hold BEAT-141 poses: {error}") from None
-    motion = rest_motion(template, len(pose))
-    motion[:, columns] = pose
-    if root_positions is not None:
-        root = np.asarray(root_positions, dtype=np.float64)
-        position_columns, axes = _position_axes(template)[0]
-        if root.shape != (len(pose), 3) or len(position_columns) != 3:
-            raise ValueError(f"write_pose_bvh({path}): root_positions must be ({len(pose)}, 3) and the template "
-                             f"root needs 3 position channels; got {root.shape} and {template.channels[0]}")
-        motion[:, position_columns] = root[:, axes]
-    write_bvh(path, template, motion, 1.0 / fps)
+        raise ValueError(f"{where}: fps must be > 0, got {fps}")
+    write_bvh(path, template, pose_motion(pose_deg, template, root_positions, where), 1.0 / fps)
