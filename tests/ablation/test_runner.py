@@ -1,0 +1,125 @@
+"""hipkit ablate on a toy system: checks before running, dry run, failures, resuming, seeds (subprocesses)."""
+import json
+import math
+import os
+from pathlib import Path
+
+import pytest
+
+from hipkit.ablation.plan import PlanError, load_plan
+from hipkit.ablation.runner import ablate, child_env, fit_command, run_names
+
+TESTS = Path(__file__).resolve().parents[1]
+TOY = TESTS / "ablation" / "toy.yaml"
+
+
+@pytest.fixture
+def toy_env(monkeypatch):
+    """Subprocesses import the toy classes from tests/ (ablation.toy, toy_system)."""
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join(filter(None, [str(TESTS), os.environ.get("PYTHONPATH")])))
+
+
+def write_plan(folder: Path, variants: str) -> Path:
+    path = folder / "toy.yaml"
+    path.write_text(f"""
+base: {TOY}
+metrics:
+  - {{name: Score, key: test/score}}
+  - {{name: Other, key: test/other, better: higher}}
+variants:
+{variants}""")
+    return path
+
+
+TWO = """
+  - name: base
+    set: {{model.init_args.level: 1.0, model.init_args.fail_if_exists: {marker}}}
+    paper: {{Score: 10}}
+  - name: more
+    set: {{model.init_args.level: 3.5}}
+    paper: {{Score: 7.5, Other: 1}}
+"""
+
+
+def test_commands_runs_and_wandb_environment(tmp_path):
+    plan = load_plan(write_plan(tmp_path, TWO.format(marker="x")))
+    variant = plan.variant("more")
+    assert run_names(plan, variant, 1) == [("toy/more", None)]
+    assert run_names(plan, variant, 3) == [("toy/more/seed0", 0), ("toy/more/seed1", 1), ("toy/more/seed2", 2)]
+    command = fit_command(plan, variant, "toy/more/seed1", 1)
+    assert command[1:4] == ["-m", "hipkit", "fit"] and command[-4:] == ["--run_name", "toy/more/seed1",
+                                                                       "--seed_everything", "1"]
+    env = child_env(plan, variant, tmp_path / "runs")
+    assert (env["WANDB_RUN_GROUP"], env["WANDB_JOB_TYPE"], env["WANDB_TAGS"]) == ("toy", "ablation", "toy,more")
+    assert env["HIPKIT_RUNS"] == str((tmp_path / "runs").resolve())
+
+
+def test_unknown_only_name_fails(tmp_path):
+    with pytest.raises(PlanError, match="--only names unknown variant.s. less; variants: base, more"):
+        ablate(write_plan(tmp_path, TWO.format(marker="x")), only=["more", "less"], runs=tmp_path / "runs")
+
+
+def test_unparseable_variants_are_all_reported_before_anything_runs(tmp_path, toy_env):
+    (tmp_path / "ghost.yaml").write_text("model:\n  class_path: ablation.toy.NoSuchSystem\n")
+    plan = write_plan(tmp_path, """
+  - {name: good, set: {model.init_args.level: 2}}
+  - {name: typo, set: {model.init_args.levle: 2}}
+  - {name: ghost, configs: [ghost.yaml]}
+""")
+    with pytest.raises(PlanError) as error:
+        ablate(plan, runs=tmp_path / "runs")
+    message = str(error.value)
+    assert message.startswith(f"{plan}: 2 of 3 variant(s) do not parse; nothing was run.")
+    assert "variant 'typo'" in message and "levle" in message
+    assert "variant 'ghost'" in message and "NoSuchSystem" in message
+    assert "variant 'good'" not in message
+    assert not (tmp_path / "runs").exists()
+
+
+def test_dry_run_prints_resolved_configs_and_trains_nothing(tmp_path, toy_env, capsys):
+    folder = ablate(write_plan(tmp_path, TWO.format(marker="x")), dry_run=True, runs=tmp_path / "runs")
+    out = capsys.readouterr().out
+    assert folder == tmp_path / "runs" / "toy"
+    base, more = out.split("# === toy/more: hipkit fit ")
+    assert base.startswith("# === toy/base: hipkit fit --config") and "level: 1.0" in base
+    assert "level: 3.5" in more and "run_name: toy/more" in more and "max_steps: 2" in more
+    assert not (tmp_path / "runs").exists()
+
+
+@pytest.mark.slow
+def test_failed_variant_does_not_stop_the_others_and_a_rerun_finishes(tmp_path, toy_env, capsys):
+    marker, runs = tmp_path / "FAIL", tmp_path / "runs"
+    marker.touch()
+    plan = write_plan(tmp_path, TWO.format(marker=marker))
+    with pytest.raises(SystemExit, match=r"1 variant\(s\) failed: base \(exit 1\)"):
+        ablate(plan, runs=runs)
+    assert "toy failure" in capsys.readouterr().out
+    assert "toy failure" in (runs / "toy" / "base" / "log.txt").read_text()
+    first = json.loads((runs / "toy" / "results.json").read_text())
+    assert [r["status"] for r in first["rows"]] == ["failed (exit 1)", "ok"]
+    finished = runs / "toy" / "more" / "test_metrics.json"
+    stamp = finished.stat().st_mtime_ns
+
+    marker.unlink()
+    assert ablate(plan, runs=runs) == runs / "toy"
+    assert finished.stat().st_mtime_ns == stamp  # finished variant skipped
+    assert "[ablate 2/2] toy/more: finished before, skipped" in capsys.readouterr().out
+    assert (runs / "toy" / "base" / "log.txt").read_text().count("=== ") == 2  # both attempts kept
+    rows = {r["variant"]: r for r in json.loads((runs / "toy" / "results.json").read_text())["rows"]}
+    assert rows["base"]["status"] == rows["more"]["status"] == "ok"
+    score, other = rows["more"]["metrics"]["Score"], rows["more"]["metrics"]["Other"]
+    assert (score["mean"], score["delta"], score["paper_delta"]) == (3.5, 2.5, -2.5)
+    assert (other["mean"], other["delta"], other["paper_delta"]) == (7.0, 5.0, None)
+    assert "| more | 3.5 | 7.5 | +2.5 | −2.5 | 7 | 1 | +5 |  | ok |" in (runs / "toy" / "results.md").read_text()
+
+
+@pytest.mark.slow
+def test_seeds_give_mean_and_std(tmp_path, toy_env):
+    runs = tmp_path / "runs"
+    ablate(write_plan(tmp_path, TWO.format(marker="x")), only=["more"], seeds=2, runs=runs)
+    assert sorted(p.name for p in (runs / "toy" / "more").iterdir()) == ["seed0", "seed1"]
+    rows = {r["variant"]: r for r in json.loads((runs / "toy" / "results.json").read_text())["rows"]}
+    score = rows["more"]["metrics"]["Score"]
+    assert score["values"] == [3.5, 4.5] and score["mean"] == 4.0 and math.isclose(score["std"], math.sqrt(0.5))
+    assert rows["base"]["status"] == "not run"
+    assert "| more | 4 ± 0.71 | 7.5 |" in (runs / "toy" / "results.md").read_text()
