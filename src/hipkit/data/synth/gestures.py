@@ -36,7 +36,7 @@ def hold_envelope(times: np.ndarray, start: float, end: float, ramp: float = 0.3
     return 0.5 - 0.5 * np.cos(np.pi * np.minimum(rise, fall))
 
 
-def stroke_bump(times: np.ndarray, peak: float, rise: float = 0.18, fall: float = 0.07) -> np.ndarray:
+def stroke_bump(times: np.ndarray, peak: float, rise: float = 0.25, fall: float = 0.06) -> np.ndarray:
     """(T,) bump of height 1 at ``peak - fall``; rise width ``rise`` s, fall width ``fall`` s (speed max at peak)."""
     centre = peak - fall
     width = np.where(times < centre, rise, fall)

@@ -4,8 +4,9 @@ Angles (degrees) are built per joint as (x, y, z) and written in the channel ord
 (Hips: X/Y/Z position then Z, X, Y rotation; others Z, X, Y). The motion is a sum of:
 
 1. **Posture**: a rest posture (arms hanging, elbows slightly bent, fingers relaxed) blended with a speaking
-   posture (hands in front of the torso, the dominant hand higher) by the speech activity of the timeline, so the
-   speaker returns to rest in pauses; plus the emotion's posture offsets (``styles.EmotionStyle.posture``).
+   posture (hands in front of the torso, the dominant hand higher) by the speech activity of the timeline
+   (``Timeline.speaking``: hands reach gesture space 0.15 s before a phrase and leave it 0.15 s after, 0.5 s ramps),
+   so the speaker is at rest in pauses longer than 1.3 s; plus the emotion's posture offsets (``EmotionStyle``).
 2. **Periodic part**: torso / neck / hip sway and root translation at the speaker's ``sway_frequency`` and an arm
    oscillation at its ``arm_frequency`` (both times the emotion's rate), each with 3 harmonics (1, 0.45, 0.2) whose
    phases are fixed per speaker (seeded by the speaker id, so they are shared by all files of a speaker); the arm
@@ -38,7 +39,7 @@ HARMONICS = (1.0, 0.45, 0.2)
 # (joint, axis, degrees) of the periodic sway and of the arm oscillation (arm parts are per side).
 SWAY = [("Hips", 1, 1.0), ("Spine", 2, 1.2), ("Spine1", 1, 1.0), ("Spine2", 0, 0.8), ("Spine3", 2, 0.6),
         ("Neck", 1, 1.5), ("Neck1", 0, 1.0), ("RightUpLeg", 2, 0.6), ("LeftUpLeg", 2, 0.6)]
-ARM_OSCILLATION = [("Arm", 1, 4.0), ("Arm", 2, 2.0), ("ForeArm", 1, 8.0), ("Hand", 2, 5.0)]
+ARM_OSCILLATION = [("Arm", 1, 3.0), ("Arm", 2, 2.0), ("ForeArm", 1, 6.0), ("Hand", 2, 4.0)]
 _NOISE_DEGREES = np.array([0.1 if any(p in n for p in ("Leg", "Foot", "Toe")) else
                            1.2 if "Hand" in n and not n.endswith("Hand") else 0.4 for n in JOINTS])
 
@@ -98,9 +99,9 @@ def synthesize_motion(rng: np.random.Generator, timeline: Timeline, speaker_id: 
             bump = event.strength * energy * stroke_bump(t, event.peak)
             for side in event.hands:
                 scale = dominance[side] * bump[:, None]
-                add(side + "ForeArm", mirror(scale * (0, 18, 0), side))
-                add(side + "Arm", mirror(scale * (0, 8, 0), side))
-                add(side + "Hand", mirror(scale * (0, 0, -12), side))
+                add(side + "ForeArm", mirror(scale * (0, 24, 0), side))
+                add(side + "Arm", mirror(scale * (0, 10, 0), side))
+                add(side + "Hand", mirror(scale * (0, 0, -15), side))
                 curl[side] = curl[side] + 0.15 * scale[:, 0]
             continue
         envelope = hold_envelope(t, event.start, event.end)

@@ -8,7 +8,8 @@ Source-filter synthesis, syllable by syllable:
 - Voiced source: a sawtooth at that pitch (phase = running sum of f0), gated by a per-syllable loudness envelope
   (20 ms attack at the vowel onset, 40 ms release; sonorant onsets voiced at 0.3 of the vowel level).
 - Vowel colour: each syllable's voiced segment goes through a parallel bank of three resonators at its vowel's
-  formants (``lexicon.VOWELS``, scaled by the speaker's ``formant_scale``; gains 1, 0.6, 0.3).
+  formants (``lexicon.VOWELS``, scaled by the speaker's ``formant_scale``; gains 1, 0.6, 0.3), rescaled to the
+  source's loudness times 0.6 + 0.4 * jaw opening (open vowels are louder, as in speech).
 - Consonants: fricative onsets are high-passed noise (> 3 kHz) over the onset; plosive onsets are a silent closure
   followed by a 15 ms band-passed noise burst before the vowel.
 - A -54 dB noise floor everywhere (so pauses are quiet, not digital zero); the file is scaled so that its
@@ -19,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import signal
 
-from .lexicon import FORMANTS, FRICATIVE, PLOSIVE, SONORANT
+from .lexicon import FORMANTS, FRICATIVE, OPENING, PLOSIVE, SONORANT
 from .styles import EmotionStyle, SpeakerStyle
 from .timeline import Timeline
 
@@ -92,6 +93,8 @@ def synthesize_speech(rng: np.random.Generator, timeline: Timeline, speaker: Spe
         segment = np.zeros(i2 - voiced_from + ring)
         segment[: i2 - voiced_from] = source[voiced_from:i2] * envelope * gain
         voiced = sum(g * signal.lfilter(b, a, segment) for b, a, g in banks[vowel])
+        # Same loudness for every vowel colour, then open vowels louder (intrinsic intensity, as in speech).
+        voiced *= np.sqrt(np.mean(segment**2) / max(np.mean(voiced**2), 1e-12)) * (0.6 + 0.4 * OPENING[vowel])
         stop = min(count, voiced_from + len(segment))
         out[voiced_from:stop] += voiced[: stop - voiced_from]
         if onset == FRICATIVE and i1 - i0 > 8:

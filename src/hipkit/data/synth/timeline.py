@@ -11,7 +11,7 @@
   (keywords always, other stressed content syllables with probability 0.55, the phrase's last content word 0.8).
 - Gesture events: every keyword gives a keyword gesture over the word (from 0.35 s before to 0.25 s after) with a
   random level l/m/h; accented syllables outside keyword gestures get a beat stroke (probability = the speaker's
-  ``beat_probability`` times the emotion's motion energy, at least 0.45 s apart) whose hand speed peaks at the
+  ``beat_probability`` times the emotion's motion energy, at least 0.6 s apart) whose hand speed peaks at the
   syllable onset. Strong accents (>= 0.7) are "emphasis" events: brow raise in the face, nod and lean in the body.
 """
 from __future__ import annotations
@@ -87,11 +87,12 @@ class Timeline:
             curve[near] += strength * np.exp(-0.5 * ((times[near] - onset - delay) / width) ** 2)
         return curve
 
-    def speaking(self, times: np.ndarray, smooth: float = 0.35) -> np.ndarray:
-        """(T,) speech activity in [0, 1] at ``times``: 1 inside phrases, smooth ramps of ``smooth`` s."""
+    def speaking(self, times: np.ndarray, lead: float = 0.15, ramp: float = 0.5) -> np.ndarray:
+        """(T,) speech activity in [0, 1] at ``times``: 1 from ``lead`` s before a phrase to ``lead`` s after it,
+        raised-cosine ramps of ``ramp`` s outside that (hands reach gesture space before the first word)."""
         inside = np.zeros(len(times))
         for start, end in self.phrases:
-            ramps = np.minimum((times - (start - smooth)) / smooth, ((end + smooth) - times) / smooth)
+            ramps = np.minimum((times - (start - lead - ramp)) / ramp, ((end + lead + ramp) - times) / ramp)
             inside = np.maximum(inside, np.clip(ramps, 0.0, 1.0))
         return 0.5 - 0.5 * np.cos(np.pi * inside)
 
@@ -181,7 +182,7 @@ def _gesture_events(rng: np.random.Generator, timeline: Timeline, keyword_words:
     probability = min(1.0, speaker.beat_probability * emotion.motion_energy)
     last_stroke = -1.0
     for onset, accent in zip(timeline.syl_start, timeline.syl_accent):
-        if accent <= 0 or onset - last_stroke < 0.45 or any(a <= onset <= b for a, b in busy):
+        if accent <= 0 or onset - last_stroke < 0.6 or any(a <= onset <= b for a, b in busy):
             continue
         if rng.random() >= probability:
             continue

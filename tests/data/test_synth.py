@@ -1,0 +1,229 @@
+"""The embedded corpus: BEAT v1 layout and formats, split coverage, and the structure the models rely on."""
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pybvh
+import pytest
+import soundfile
+
+from hipkit.data.bvh import read_bvh
+from hipkit.data.skeleton import JOINT_INDEX, JOINTS, ROTATION_COLUMN
+from hipkit.data.synth import DEFAULT_MINUTES, MANIFEST, synthesize
+from hipkit.data.synth import motion as synth_motion
+from hipkit.data.synth import styles, takes, timeline
+
+TINY = 0.3  # minutes: 3 takes per speaker, 4 s each
+NAMES = {2: "scott", 4: "lawrence", 6: "carla", 8: "catherine"}
+EXTENSIONS = {".bvh", ".json", ".wav", ".TextGrid", ".csv", ".txt"}
+STEM = re.compile(r"^(\d+)_([a-z]+)_([01])_(\d+)_(\d+)$")
+SEMANTIC_CODES = {"01_beat", "02_deictic_l", "03_deictic_m", "04_deictic_h", "05_iconic_l", "06_iconic_m",
+                  "07_iconic_h", "08_metaphoric_l", "09_metaphoric_m", "10_metaphoric_h"}
+
+
+def split_by_rule(kind: int, take: int) -> str:
+    """beat_format.md 5.2, written out from its table."""
+    if kind == 1:
+        return {1: "test", 12: "val"}.get(take, "train")
+    if take in set(range(1, 9)) | {65, 73, 81, 87, 95, 103, 111}:
+        return "test"
+    if take in set(range(57, 65)) | {72, 80, 86, 94, 102, 110, 118}:
+        return "val"
+    return "train"
+
+
+def emotion_by_rule(kind: int, take: int) -> int:
+    """beat_format.md 1.1: 0-64 neutral, 65-72 happiness, 73-80 anger, ... 111-118 disgust."""
+    bounds = [64, 72, 80, 86, 94, 102, 110, 118]
+    return 0 if kind == 1 else next(i for i, b in enumerate(bounds) if take <= b)
+
+
+@pytest.fixture(scope="module")
+def corpus(tmp_path_factory) -> Path:
+    return synthesize(tmp_path_factory.mktemp("synth") / "beat", minutes=TINY, seed=0, progress=False)
+
+
+def stems(root: Path) -> list[Path]:
+    return sorted(p.with_suffix("") for p in root.glob("*/*.wav"))
+
+
+def read_words(path: Path) -> tuple[str, list[tuple[float, float, str]]]:
+    text = path.read_text()
+    tier = re.search(r'class = "IntervalTier" \n\s+name = "(.*)"', text).group(1)
+    intervals = re.findall(r'xmin = ([\d.]+) \n\s+xmax = ([\d.]+) \n\s+text = "(.*)"', text)
+    return tier, [(float(a), float(b), word) for a, b, word in intervals]
+
+
+def face_weights(base: Path) -> tuple[list[str], np.ndarray, np.ndarray]:
+    face = json.loads(base.with_suffix(".json").read_text())
+    return (face["names"], np.array([f["time"] for f in face["frames"]]),
+            np.array([f["weights"] for f in face["frames"]]))
+
+
+def test_layout_follows_beat_naming(corpus):
+    files = [p for p in corpus.rglob("*") if p.is_file() and p.name != MANIFEST]
+    assert {p.parent.name for p in files} == {"2", "4", "6", "8"}
+    by_stem: dict[Path, set[str]] = {}
+    for path in files:
+        match = STEM.match(path.stem)
+        assert match, path.name
+        speaker, name, _, a, b = match.groups()
+        assert path.parent.name == speaker and NAMES[int(speaker)] == name and a == b
+        by_stem.setdefault(path.with_suffix(""), set()).add(path.suffix)
+    assert all(exts == EXTENSIONS for exts in by_stem.values())
+    assert len(by_stem) == 12
+
+
+def test_tiny_corpus_has_every_split(corpus):
+    splits = [split_by_rule(int(s.name.split("_")[2]), int(s.name.split("_")[3])) for s in stems(corpus)]
+    assert {split: splits.count(split) for split in ("train", "val", "test")} == {"train": 4, "val": 4, "test": 4}
+    manifest = json.loads((corpus / MANIFEST).read_text())
+    assert [t["split"] for t in manifest["takes"]] == [split_by_rule(int(t["stem"].split("_")[2]),
+                                                                     int(t["stem"].split("_")[3]))
+                                                       for t in manifest["takes"]]
+
+
+def test_default_plan_splits_emotions_and_size():
+    plans = takes.plan_corpus(DEFAULT_MINUTES)
+    splits = [split_by_rule(p.kind, p.take) for p in plans]
+    assert all(splits.count(s) >= 4 for s in ("train", "val", "test"))
+    assert 0.6 <= splits.count("train") / len(plans) <= 0.7
+    for split in ("train", "test"):
+        assert {emotion_by_rule(p.kind, p.take) for p, s in zip(plans, splits) if s == split} == set(range(8))
+    assert {p.kind for p in plans if split_by_rule(p.kind, p.take) == "train"} == {0, 1}
+    assert abs(sum(p.duration for p in plans) / 60 - DEFAULT_MINUTES) < 0.2
+    assert len({(p.speaker, p.kind, p.take) for p in plans}) == len(plans)
+
+
+def test_emotion_csv_score_is_the_take_class(corpus):
+    for base in stems(corpus):
+        _, _, kind, take, _ = base.name.split("_")
+        name, start, end, duration, score = base.with_suffix(".csv").read_text().strip().split(",")
+        assert int(score) == emotion_by_rule(int(kind), int(take)) and name == styles.EMOTIONS[int(score)]
+        assert float(start) == 0.0 and float(end) == float(duration) == 4.0
+    assert [styles.emotion_of_take(0, k) for k in (1, 64, 65, 72, 73, 86, 87, 111, 118)] == [0, 0, 1, 1, 2, 3, 4, 7, 7]
+    with pytest.raises(ValueError, match="1..118"):
+        styles.emotion_of_take(0, 119)
+
+
+def test_bvh_is_beat_format(corpus):
+    base = stems(corpus)[0]
+    motion = read_bvh(base.with_suffix(".bvh"))
+    assert motion.skeleton.names == JOINTS and motion.skeleton.num_channels == 228
+    assert motion.header_lines == 431 and motion.frame_time == pytest.approx(1 / 120)
+    assert motion.motion.shape == (4 * 120, 228) and np.allclose(motion.motion[0, :3], 0)
+    assert np.abs(np.diff(motion.motion[:, 3:], axis=0)).max() < 5.0  # smooth at 120 fps: < 5 deg per frame
+    positions = pybvh.read_bvh_file(base.with_suffix(".bvh"), world_up="+y").joint_positions()  # independent FK
+    x, y = ({name: positions[0, i, axis] for i, name in enumerate(JOINTS)} for axis in (0, 1))
+    assert y["RightToeBase"] < y["RightLeg"] < y["RightHand"] < y["Hips"] < y["RightArm"] < y["Head"]
+    assert x["RightHand"] < 0 < x["LeftHand"]  # faces +Z, right side at -X
+
+
+def test_face_json_and_wav(corpus):
+    for base in stems(corpus):
+        names, times, weights = face_weights(base)
+        assert len(names) == 52 and names[0] == "eyeBlinkLeft" and names[-1] == "tongueOut" and "jawOpen" in names
+        assert weights.shape == (240, 52) and np.allclose(times, np.arange(240) / 60, atol=1e-6)
+        assert weights.min() >= 0 and weights.max() <= 1
+        info = soundfile.info(base.with_suffix(".wav"))
+        assert (info.samplerate, info.channels, info.subtype, info.frames) == (16000, 1, "PCM_16", 64000)
+
+
+def test_textgrid_words_tile_the_audio_and_hold_the_energy(corpus):
+    inside, outside = [], []
+    for base in stems(corpus):
+        tier, intervals = read_words(base.with_suffix(".TextGrid"))
+        audio, rate = soundfile.read(base.with_suffix(".wav"))
+        assert tier == "words" and intervals[0][0] == 0.0 and intervals[-1][1] == len(audio) / rate
+        assert all(a[1] == b[0] and a[0] < a[1] for a, b in zip(intervals, intervals[1:]))
+        assert any(word for _, _, word in intervals) and any(not word for _, _, word in intervals)
+        for start, end, word in intervals:
+            (inside if word else outside).append(audio[int(start * rate):int(end * rate)] ** 2)
+    assert np.mean(np.concatenate(inside)) > 30 * np.mean(np.concatenate(outside))
+
+
+def test_jaw_follows_the_audio_envelope(corpus):
+    for base in stems(corpus):
+        names, _, weights = face_weights(base)
+        audio, rate = soundfile.read(base.with_suffix(".wav"))
+        edges = np.round(np.arange(len(weights)) * rate / 60).astype(int)  # first sample of each face frame
+        rms = np.sqrt(np.add.reduceat(audio**2, edges) / np.diff(edges, append=len(audio)))
+        assert np.corrcoef(weights[:, names.index("jawOpen")], rms)[0, 1] > 0.7, base.name
+
+
+def test_semantic_txt_lines(corpus):
+    codes = set()
+    for base in stems(corpus):
+        for line in base.with_suffix(".txt").read_text().splitlines():
+            code, start, end, duration, score, keyword = line.split("\t")
+            assert code in SEMANTIC_CODES and keyword
+            assert 0 <= float(start) < float(end) <= 4.0 and float(duration) == pytest.approx(
+                float(end) - float(start), abs=2e-3) and 0 < float(score) <= 1
+            codes.add(code)
+    assert "01_beat" in codes
+
+
+def test_wrist_speed_peaks_at_stressed_syllable_onsets(corpus):
+    """Local speed maximum of the stroking wrist within +-0.25 s of each beat is at its onset far more than chance."""
+    rng = np.random.default_rng(0)
+    hits, chance = [], []
+    for base in stems(corpus):
+        speaker = styles.SPEAKER_STYLES[int(base.name.split("_")[0])]
+        bvh = pybvh.read_bvh_file(base.with_suffix(".bvh"), world_up="+y")
+        wrist = bvh.joint_positions()[:, JOINTS.index(f"{speaker.dominant_hand}Hand")]
+        speed = np.linalg.norm(np.gradient(wrist, axis=0), axis=1) * 120
+        onsets = [float(l.split("\t")[1]) + 0.2 for l in base.with_suffix(".txt").read_text().splitlines()
+                  if l.startswith("01_beat") and float(l.split("\t")[1]) > 0]
+        for centre in onsets + list(rng.uniform(0.3, 3.7, 20)):
+            i = int(round(centre * 120))
+            if 30 <= i < len(speed) - 30:
+                (hits if centre in onsets else chance).append(abs(np.argmax(speed[i - 30:i + 31]) - 30) <= 6)
+    assert len(hits) >= 5
+    assert np.mean(hits) > 0.6 and np.mean(hits) > np.mean(chance) + 0.3
+
+
+def test_brow_raises_go_with_head_nods(corpus):
+    """Face carries body information: browInnerUp and the neck's forward rotation share the emphasis pulses."""
+    correlations = []
+    for base in stems(corpus):
+        names, _, weights = face_weights(base)
+        neck_x = read_bvh(base.with_suffix(".bvh")).motion[::2, ROTATION_COLUMN[JOINT_INDEX["Neck"]] + 1]
+        brow = weights[:, names.index("browInnerUp")]
+        if brow.std() > 0.02:
+            correlations.append(np.corrcoef(brow, neck_x)[0, 1])
+    assert len(correlations) >= 4 and np.median(correlations) > 0.3
+
+
+def test_periodic_part_at_speaker_frequencies():
+    """The dominant forearm's spectrum (0.6-2 Hz) peaks at the speaker's arm frequency; speakers differ."""
+    for speaker_id in (4, 6):
+        speaker, emotion = styles.SPEAKER_STYLES[speaker_id], styles.EMOTION_STYLES[0]
+        rng = np.random.default_rng(1)
+        line = timeline.make_timeline(rng, 40.0, speaker, emotion, conversation=False)
+        rows = synth_motion.synthesize_motion(rng, line, speaker_id, speaker, emotion)
+        flexion = rows[:, ROTATION_COLUMN[JOINT_INDEX[f"{speaker.dominant_hand}ForeArm"]] + 2]
+        spectrum = np.abs(np.fft.rfft(flexion - flexion.mean()))
+        frequencies = np.fft.rfftfreq(len(flexion), 1 / 120)
+        band = (frequencies > 0.6) & (frequencies < 2.0)
+        assert frequencies[band][np.argmax(spectrum[band])] == pytest.approx(speaker.arm_frequency, abs=0.08)
+
+
+def test_deterministic_rerun_and_seed(corpus, tmp_path):
+    again = synthesize(tmp_path / "same", minutes=TINY, seed=0, progress=False)
+    other = synthesize(tmp_path / "other", minutes=TINY, seed=1, progress=False)
+    for base in stems(corpus):
+        relative = base.relative_to(corpus)
+        for ext in EXTENSIONS:
+            assert (again / relative).with_suffix(ext).read_bytes() == base.with_suffix(ext).read_bytes()
+        assert (other / relative).with_suffix(".wav").read_bytes() != base.with_suffix(".wav").read_bytes()
+        assert (other / relative).with_suffix(".bvh").read_bytes() != base.with_suffix(".bvh").read_bytes()
+    before = {p: p.stat().st_mtime_ns for p in again.rglob("*")}
+    assert synthesize(again, minutes=TINY, seed=0, progress=False) == again
+    assert {p: p.stat().st_mtime_ns for p in again.rglob("*")} == before  # complete corpus: nothing rewritten
+    with pytest.raises(FileExistsError, match="seed"):
+        synthesize(again, minutes=TINY, seed=3, progress=False)
+    with pytest.raises(ValueError, match="minutes must be > 0"):
+        takes.plan_corpus(0)
