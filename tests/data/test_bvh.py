@@ -38,7 +38,7 @@ Frame Time: 0.008333
 def engine(request, monkeypatch):
     """Run each test with the compiled row parser and with the NumPy fallback."""
     if request.param == "numpy":
-        monkeypatch.setattr(motion_rows, "_numba_kernel", lambda: None)
+        monkeypatch.setattr(motion_rows, "_numba_kernels", lambda: None)
     return request.param
 
 

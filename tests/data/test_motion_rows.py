@@ -12,7 +12,7 @@ TOKENS = ["0", "-0.000000", "12.5", "+3", ".5", "5.", "-179.999999", "1e-3", "-2
 @pytest.fixture(params=["numba", "numpy"])
 def engine(request, monkeypatch):
     if request.param == "numpy":
-        monkeypatch.setattr(motion_rows, "_numba_kernel", lambda: None)
+        monkeypatch.setattr(motion_rows, "_numba_kernels", lambda: None)
     return request.param
 
 
@@ -37,3 +37,11 @@ def test_counts_every_row_and_reports_bad_tokens(engine):
 def test_empty_block(engine):
     parsed = parse_rows(b"", 5)
     assert parsed.values.shape == (0, 5) and parsed.counts.shape == (0,)
+
+
+def test_counts_match_python_on_ragged_text(engine):
+    rng = np.random.default_rng(1)
+    pieces = [b" ", b"\t", b"  ", b"1.5", b"-20", b"\r", b"\n", b"7"]
+    block = b"".join(rng.choice(pieces, 5000, p=[0.2, 0.1, 0.1, 0.2, 0.15, 0.02, 0.03, 0.2])).strip()
+    parsed = parse_rows(block, 4)
+    assert parsed.counts.tolist() == [len(line.split()) for line in block.split(b"\n")]

@@ -52,15 +52,18 @@ def extract_channels(motion: np.ndarray, columns: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(motion[:, columns])
 
 
-def read_bvh(path: str | os.PathLike, every: int = 1, offset: int = 0) -> BvhMotion:
+def read_bvh(path: str | os.PathLike, every: int = 1, offset: int | str = 0) -> BvhMotion:
     """Read a BVH file keeping motion rows ``offset, offset + every, ...`` -> ``BvhMotion`` with motion (F, C).
+
+    ``offset="beat"`` uses ``beat_frame_offset(header_lines, every)`` (BEAT's phase; row 1 for 431 lines, every 8).
 
     Every row must hold exactly the header's channel total, ``Frames:`` must equal the row count, and the kept rows
     must be finite numbers. Errors name the file and the row (0-based) with its 1-based file line.
     """
     path = Path(path)
-    if every < 1 or offset < 0:
-        raise ValueError(f"read_bvh({path}): expected every >= 1 and offset >= 0, got every={every}, offset={offset}")
+    if every < 1 or not (offset == "beat" or (isinstance(offset, (int, np.integer)) and offset >= 0)):
+        raise ValueError(f"read_bvh({path}): expected every >= 1 and offset an int >= 0 or 'beat', got "
+                         f"every={every}, offset={offset!r}")
     data = path.read_bytes()
     line_ends: list[int] = []
 
@@ -75,12 +78,14 @@ def read_bvh(path: str | os.PathLike, every: int = 1, offset: int = 0) -> BvhMot
 
     skeleton, frames, frame_time, header_lines = parse_hierarchy(header_text(), str(path))
     width = skeleton.num_channels
+    if offset == "beat":
+        offset = beat_frame_offset(header_lines, every)
 
     def row_error(row: int, problem: str) -> ValueError:
         return ValueError(f"{path}: motion row {row} (file line {header_lines + row + 1}) {problem}")
 
     try:
-        parsed = parse_rows(data[line_ends[header_lines - 1]:].rstrip(), width, every, offset)
+        parsed = parse_rows(data, width, every, offset, start=line_ends[header_lines - 1])
     except RowValueError as error:
         raise row_error(error.row, f"has a {error}") from None
     wrong = np.flatnonzero(parsed.counts != width)

@@ -22,14 +22,18 @@ from hipkit.data.bvh import BvhMotion, BvhSkeleton
 _AXES = "XYZ"
 
 
-def _axis_matrices(angles_rad: np.ndarray, axis: int) -> np.ndarray:
-    """(...,) radians -> (..., 3, 3) rotations about one axis (0 = X, 1 = Y, 2 = Z)."""
-    cos, sin = np.cos(angles_rad), np.sin(angles_rad)
-    out = np.zeros(angles_rad.shape + (3, 3))
-    i, j = (axis + 1) % 3, (axis + 2) % 3
-    out[..., axis, axis] = 1.0
-    out[..., i, i], out[..., i, j], out[..., j, i], out[..., j, j] = cos, -sin, sin, cos
-    return out
+def _is_zero(entry) -> bool:
+    return isinstance(entry, float) and entry == 0.0
+
+
+def _combine(first, second, cos: np.ndarray, sin: np.ndarray, sign: float):
+    """``first * cos + sign * second * sin``; entries that are the exact scalar 0.0 are skipped (kept sparse)."""
+    if _is_zero(second):
+        return 0.0 if _is_zero(first) else first * cos
+    term = second * sin
+    if _is_zero(first):
+        return term if sign > 0 else -term
+    return first * cos + term if sign > 0 else first * cos - term
 
 
 def _check_order(order: str, lengths: tuple[int, ...]) -> list[int]:
@@ -48,9 +52,18 @@ def euler_to_matrix(angles_deg: np.ndarray, order: str) -> np.ndarray:
     axes = _check_order(order, (0, 1, 2, 3))
     if angles.shape[-1] != len(order):
         raise ValueError(f"euler_to_matrix: order {order!r} needs {len(order)} angles, got shape {angles.shape}")
-    result = np.broadcast_to(np.eye(3), angles.shape[:-1] + (3, 3)).copy()
-    for k, axis in enumerate(axes):
-        result = result @ _axis_matrices(angles[..., k], axis)
+    # Entries are scalars or (...) arrays; zeros stay scalars, so the first rotations cost almost nothing.
+    rows: list[list] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+    cosines, sines = np.cos(angles), np.sin(angles)
+    for k, axis in enumerate(axes):  # rows @ R_axis only mixes the columns of the two other axes
+        cos, sin = cosines[..., k], sines[..., k]
+        i, j = (axis + 1) % 3, (axis + 2) % 3
+        for row in rows:
+            row[i], row[j] = _combine(row[i], row[j], cos, sin, 1.0), _combine(row[j], row[i], cos, sin, -1.0)
+    result = np.empty(angles.shape[:-1] + (3, 3))
+    for r in range(3):
+        for c in range(3):
+            result[..., r, c] = rows[r][c]
     return result
 
 
@@ -73,45 +86,34 @@ def matrix_to_euler(matrices: np.ndarray, order: str) -> np.ndarray:
 
 
 def _rotations_of(skeleton: BvhSkeleton, motion: np.ndarray, joints: np.ndarray) -> np.ndarray:
-    """(F, C) motion -> (F, len(joints), 3, 3) local rotations of the given joint indices."""
+    """(F, C) motion -> (len(joints), F, 3, 3) local rotations of the given joints (joint-major layout)."""
     columns = skeleton.channel_columns("rotation")
-    result = np.empty((len(motion), len(joints), 3, 3))
+    result = np.empty((len(joints), len(motion), 3, 3))
     orders = [skeleton.rotation_order(j) for j in joints]
     for order in set(orders):
         slots = [k for k, o in enumerate(orders) if o == order]
         angles = motion[:, np.stack([columns[joints[k]] for k in slots])]  # (F, n, len(order))
-        result[:, slots] = euler_to_matrix(angles, order)
+        result[slots] = euler_to_matrix(angles.transpose(1, 0, 2), order)
     return result
 
 
 def local_rotations(bvh: BvhMotion) -> np.ndarray:
     """(F, J, 3, 3) local rotation of every joint, from its declared channel order."""
-    return _rotations_of(bvh.skeleton, bvh.motion, np.arange(len(bvh.skeleton.names)))
+    joint_major = _rotations_of(bvh.skeleton, bvh.motion, np.arange(len(bvh.skeleton.names)))
+    return np.ascontiguousarray(joint_major.transpose(1, 0, 2, 3))
 
 
 def _chain_positions(parents: Sequence[int], translations: np.ndarray, rotations: np.ndarray) -> np.ndarray:
-    """Parents (J,) listed before children, translations (F|1, J, 3), rotations (F, J, 3, 3) -> (F, J, 3).
-
-    Joints of equal depth are processed together, so the loop runs over tree depth, not over joints.
-    """
-    depth = np.zeros(len(parents), dtype=np.int64)
+    """Joint-major: parents (J,) listed before children, translations (J, F|1, 3), rotations (J, F, 3, 3)
+    -> positions (J, F, 3). One vectorised step per joint over all frames (contiguous (F, 3, 3) blocks)."""
+    world = np.empty_like(rotations)
+    positions = np.empty((len(parents),) + rotations.shape[1:3])
     for j, parent in enumerate(parents):
-        depth[j] = 0 if parent < 0 else depth[parent] + 1
-    frames = rotations.shape[0]
-    translations = np.broadcast_to(translations, (frames, len(parents), 3))
-    world_rotations = np.empty_like(rotations)
-    positions = np.empty((frames, len(parents), 3))
-    parents = np.asarray(parents)
-    for level in range(depth.max() + 1 if len(parents) else 0):
-        joints = np.flatnonzero(depth == level)
-        if level == 0:
-            world_rotations[:, joints] = rotations[:, joints]
-            positions[:, joints] = translations[:, joints]
+        if parent < 0:
+            world[j], positions[j] = rotations[j], translations[j]
             continue
-        up = parents[joints]
-        world_rotations[:, joints] = world_rotations[:, up] @ rotations[:, joints]
-        positions[:, joints] = positions[:, up] + np.einsum("fjab,fjb->fja", world_rotations[:, up],
-                                                            translations[:, joints])
+        np.matmul(world[parent], rotations[j], out=world[j])
+        np.add(positions[parent], (world[parent] @ translations[j][..., None])[..., 0], out=positions[j])
     return positions
 
 
@@ -125,9 +127,10 @@ def forward_kinematics(skeleton: BvhSkeleton, rotations: np.ndarray,
     count = len(skeleton.names)
     if rotations.ndim != 4 or rotations.shape[1:] != (count, 3, 3):
         raise ValueError(f"forward_kinematics: rotations must be (frames, {count}, 3, 3), got {rotations.shape}")
-    translations = np.repeat(skeleton.offsets[None], len(rotations), axis=0)
-    translations[:, 0] = 0.0 if root_positions is None else root_positions
-    return _chain_positions(skeleton.parents, translations, rotations)
+    translations = [offset[None] for offset in skeleton.offsets]
+    translations[0] = np.zeros((1, 3)) if root_positions is None else np.asarray(root_positions, dtype=np.float64)
+    positions = _chain_positions(skeleton.parents, translations, np.ascontiguousarray(rotations.transpose(1, 0, 2, 3)))
+    return positions.transpose(1, 0, 2)
 
 
 def joint_positions(bvh: BvhMotion, joints: Sequence[str] | None = None,
@@ -146,13 +149,15 @@ def joint_positions(bvh: BvhMotion, joints: Sequence[str] | None = None,
     subset = np.array(sorted(needed), dtype=np.int64)  # file order keeps parents before children
     slot = {j: k for k, j in enumerate(subset.tolist())}
     parents = [slot.get(skeleton.parents[j], -1) for j in subset.tolist()]
-    translations = np.repeat(skeleton.offsets[subset][None], len(bvh.motion), axis=0)
+    translations = []  # per joint (1, 3) or (F, 3)
     position_columns = skeleton.channel_columns("position")
-    for k, j in enumerate(subset.tolist()):
+    for j in subset.tolist():
         axes = [_AXES.index(c[0]) for c in skeleton.channels[j] if c.endswith("position")]
+        translation = np.repeat(skeleton.offsets[j][None], len(bvh.motion) if axes else 1, axis=0)
         if axes:
-            translations[:, k, axes] = bvh.motion[:, position_columns[j]]
+            translation[:, axes] = bvh.motion[:, position_columns[j]]
+        translations.append(translation)
     if not root_translation:
-        translations[:, 0] = 0.0
+        translations[0] = np.zeros((1, 3))
     positions = _chain_positions(parents, translations, _rotations_of(skeleton, bvh.motion, subset))
-    return positions[:, [slot[j] for j in wanted.tolist()]]
+    return np.ascontiguousarray(positions[[slot[j] for j in wanted.tolist()]].transpose(1, 0, 2))

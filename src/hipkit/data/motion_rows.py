@@ -1,6 +1,6 @@
 """Fast text -> float64 parsing of BVH motion rows (the part of ``read_bvh`` that touches every byte).
 
-``parse_rows(block, width, every, offset)`` scans the motion block once: it counts the values on *every* row (so a
+``parse_rows(data, width, every, offset, start)`` scans the motion rows ``data[start:]`` once: it counts the values on *every* row (so a
 malformed row is found even when it is not kept) and converts the kept rows ``offset, offset + every, ...``.
 
 Two engines, same results:
@@ -34,22 +34,28 @@ class RowValueError(ValueError):
         self.row, self.token = row, token
 
 
-def parse_rows(block: bytes, width: int, every: int = 1, offset: int = 0) -> ParsedRows:
-    """Parse ``\\n``-separated rows of whitespace-separated numbers; kept rows with ``width`` values -> (K, width)."""
-    num_rows = block.count(b"\n") + 1 if block else 0
-    kept = np.arange(offset, num_rows, every)
-    kernel = _numba_kernel()
-    if kernel is None:
-        return _parse_numpy(block, width, kept)
+def parse_rows(data: bytes, width: int, every: int = 1, offset: int = 0, start: int = 0) -> ParsedRows:
+    """Rows of whitespace-separated numbers in ``data[start:]`` (one per ``\\n``, trailing whitespace ignored)
+    -> the kept rows ``offset, offset + every, ...`` as (K, width), and the value count of every row."""
+    end = len(data)
+    while end > start and data[end - 1] <= 32:
+        end -= 1
+    kernels = _numba_kernels()
+    if kernels is None:
+        return _parse_numpy(data[start:end], width, offset, every)
+    count_tokens, convert_rows = kernels
+    array = np.frombuffer(data, dtype=np.uint8, count=end - start, offset=start)
+    counts, ends = count_tokens(array) if end > start else (np.zeros(0, np.int64), np.zeros(0, np.int64))
+    kept = np.arange(offset, len(counts), every)
     values = np.full((len(kept), width), np.nan)
-    counts = np.zeros(num_rows, dtype=np.int64)
+    if np.any(counts != width):  # the caller reports the malformed row from counts
+        return ParsedRows(values, counts)
     redo = np.zeros(len(kept), dtype=np.bool_)
-    kernel(np.frombuffer(block, dtype=np.uint8), width, every, offset, values, counts, redo)
+    convert_rows(array, ends, kept, values, redo)
     if redo.any():
-        lines = block.split(b"\n")
+        lines = data[start:end].split(b"\n")
         for k in np.flatnonzero(redo):
-            if counts[kept[k]] == width:
-                values[k] = _floats_or_raise(lines[kept[k]], int(kept[k]))
+            values[k] = _floats_or_raise(lines[kept[k]], int(kept[k]))
     return ParsedRows(values, counts)
 
 
@@ -70,15 +76,16 @@ def _is_float(token: bytes) -> bool:
         return False
 
 
-def _parse_numpy(block: bytes, width: int, kept: np.ndarray) -> ParsedRows:
+def _parse_numpy(block: bytes, width: int, offset: int, every: int) -> ParsedRows:
     data = np.frombuffer(block, dtype=np.uint8)
     space = data <= 32  # ASCII whitespace and control bytes separate tokens
     starts = np.flatnonzero(~space & np.concatenate(([True], space[:-1])))
     newlines = np.flatnonzero(data == ord("\n"))
     counts = np.bincount(np.searchsorted(newlines, starts), minlength=len(newlines) + 1 if block else 0)
+    kept = np.arange(offset, len(counts), every)
     lines = block.split(b"\n")
     rows = [lines[r] for r in kept]
-    if np.any(counts[kept] != width):  # the caller reports the bad row from counts
+    if np.any(counts != width):  # the caller reports the malformed row from counts
         return ParsedRows(np.full((len(kept), width), np.nan), counts)
     try:
         values = np.fromstring(b"\n".join(rows), sep=" ") if rows else np.zeros(0)
@@ -90,60 +97,85 @@ def _parse_numpy(block: bytes, width: int, kept: np.ndarray) -> ParsedRows:
 
 
 @functools.cache
-def _numba_kernel():
-    """The compiled scanner, or None when numba is not installed."""
+def _numba_kernels():
+    """The compiled (count, convert) pair, or None when numba is not installed."""
     try:
         import numba
     except ImportError:
         return None
     try:
-        return numba.njit(cache=True, nogil=True)(_scan)
+        return numba.njit(cache=True, nogil=True)(_count_tokens), numba.njit(cache=True, nogil=True)(_convert_rows)
     except RuntimeError:  # no writable cache location
-        return numba.njit(nogil=True)(_scan)
+        return numba.njit(nogil=True)(_count_tokens), numba.njit(nogil=True)(_convert_rows)
 
 
-def _scan(data, width, every, offset, values, counts, redo):
-    """Count tokens of every row into ``counts``; convert tokens of kept rows into ``values``; flag odd tokens."""
+def _count_tokens(data):
+    """-> (values per row, byte index of each row's end). A SIMD-friendly pass counts token starts and newlines
+    per 64-byte block; only the first and last blocks and those holding a newline are walked byte by byte."""
+    n, size = data.size, 64
+    blocks = n // size
+    starts, newlines = np.zeros(blocks, np.int64), np.zeros(blocks, np.int64)
+    for b in range(1, blocks):
+        first, found, breaks = b * size, 0, 0
+        for k in range(size):  # a token starts where a non-space follows a space
+            found += np.uint8(data[first + k] > 32) & np.uint8(data[first + k - 1] <= 32)
+            breaks += np.uint8(data[first + k] == 10)
+        starts[b], newlines[b] = found, breaks
+
+    def walked(b):
+        return b == 0 or b >= blocks or newlines[b] > 0
+
+    rows = 1 + newlines.sum()
+    for i in range(min(n, size)):
+        rows += data[i] == 10
+    for i in range(max(blocks * size, size), n):
+        rows += data[i] == 10
+    counts, ends = np.zeros(rows, np.int64), np.zeros(rows, np.int64)
+    row, token = 0, 0
+    for b in range(blocks + 1):
+        if not walked(b):
+            token += starts[b]
+            continue
+        for i in range(b * size, min(n, b * size + size)):
+            if data[i] == 10:
+                counts[row], ends[row] = token, i
+                row, token = row + 1, 0
+            elif data[i] > 32 and (i == 0 or data[i - 1] <= 32):
+                token += 1
+    counts[row], ends[row] = token, n
+    return counts, ends
+
+
+def _convert_rows(data, ends, rows, values, redo):
+    """Convert the tokens of the given rows (each already counted to hold ``values.shape[1]``) into ``values``."""
     powers = 10.0 ** np.arange(16)
-    row, token, i, n = 0, 0, 0, data.size
-    while i < n:
-        byte = data[i]
-        if byte == 10:
-            counts[row] = token
-            row, token = row + 1, 0
-            i += 1
-            continue
-        if byte <= 32:
-            i += 1
-            continue
-        if row < offset or (row - offset) % every != 0:
-            while i < n and data[i] > 32:
-                i += 1
-            token += 1
-            continue
-        kept = (row - offset) // every
-        negative = byte == 45
-        if byte == 45 or byte == 43:
-            i += 1
-        mantissa, digits, decimals, plain = 0, 0, -1, True
-        while i < n and data[i] > 32:
+    for k in range(rows.size):
+        row = rows[k]
+        i, end, token = (ends[row - 1] + 1 if row > 0 else 0), ends[row], 0
+        while i < end:
             byte = data[i]
-            if 48 <= byte <= 57:
-                mantissa = mantissa * 10 + (byte - 48)
-                digits += 1
-                if decimals >= 0:
-                    decimals += 1
-            elif byte == 46 and decimals < 0:
-                decimals = 0
-            else:
-                plain = False
-            i += 1
-        if token < width:
+            if byte <= 32:
+                i += 1
+                continue
+            negative = byte == 45
+            if byte == 45 or byte == 43:
+                i += 1
+            mantissa, digits, decimals, plain = 0, 0, -1, True
+            while i < end and data[i] > 32:
+                byte = data[i]
+                if 48 <= byte <= 57:
+                    mantissa = mantissa * 10 + (byte - 48)
+                    digits += 1
+                    if decimals >= 0:
+                        decimals += 1
+                elif byte == 46 and decimals < 0:
+                    decimals = 0
+                else:
+                    plain = False
+                i += 1
             if plain and 0 < digits <= 15:
                 value = mantissa / powers[max(decimals, 0)]
-                values[kept, token] = -value if negative else value
+                values[k, token] = -value if negative else value
             else:
-                redo[kept] = True
-        token += 1
-    if n > 0:
-        counts[row] = token
+                redo[k] = True
+            token += 1
