@@ -81,7 +81,19 @@ def prepare(root: Path = Path("data/embedded"), cache_dir: Path = Path("data/cac
             speakers: list[int] = BEAT_4_ENGLISH, audio_encoder: AudioEncoder | None = None, skip_bad: bool = False,
             max_files: int | None = None, synthesize_if_missing: bool = True, synth_minutes: float = DEFAULT_MINUTES,
             seed: int = 0, progress: bool = True) -> PreparedCorpus:
-    """Preprocess the takes of ``speakers`` under ``root`` into ``cache_dir`` (reusing cached takes)."""
+    """Preprocess the takes of ``speakers`` under ``root`` into ``cache_dir`` (reusing cached takes).
+
+    Args:
+        root: corpus folder ``<root>/<speaker>/<speaker>_<name>_<type>_<a>_<b>.*``.
+        cache_dir: cache root; entries go to ``<cache_dir>/beat-<settings key>/``.
+        speakers: BEAT speaker ids.
+        audio_encoder: per-frame audio features; None = ``LibrosaFeatures()``.
+        skip_bad: skip and report bad takes instead of stopping at the first.
+        max_files: keep only the first N takes of each (speaker, split).
+        synthesize_if_missing: generate the embedded corpus into a missing ``root``.
+        synth_minutes: size of that corpus in minutes of audio; seed: its seed.
+        progress: show a progress bar.
+    """
     ensure_corpus(root, synthesize_if_missing, synth_minutes, seed)
     audio_encoder = audio_encoder or default_audio_encoder()
     if audio_encoder.fps != POSE_FPS:
