@@ -59,6 +59,17 @@ def test_parameter_loss_targets_come_from_the_frozen_pd():
     torch.testing.assert_close(model.losses(batch, out)["parameters"], expected)
 
 
+def test_test_step_scores_whole_files_with_sliding_targets():
+    model, batch = make_hip().eval(), random_batch(b=1, t=20)
+    with torch.no_grad():
+        out = model(batch)
+        expected = model.losses(batch, out, "sliding")["loss"]
+        assert not torch.allclose(expected, model.losses(batch, out)["loss"])  # default "clip" differs
+        result = model.test_step(batch, 0)
+    torch.testing.assert_close(result["loss"], expected)
+    assert torch.equal(result["pose"], out["pose"]) and torch.equal(result["face"], out["face"])
+
+
 def test_reconstruction_is_l1_plus_weighted_velocity_l1():
     model, batch = make_hip(periodic=False, velocity_weight=2.0), random_batch()
     ramp = torch.arange(12.0).reshape(1, 12, 1) * 0.1  # error 0.0..1.1: mean 0.55, differences 0.1

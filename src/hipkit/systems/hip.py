@@ -14,7 +14,8 @@ The pretrained stages (face generator, PD) are frozen: ``requires_grad`` False a
 system is put in train mode; their weights come from ``face_checkpoint`` / ``pd_checkpoint`` or ``load_stage``.
 The PD's per-frame targets (``PeriodicityDisentanglement.sequence_parameters``): ``pd_targets="clip"`` (default) uses
 the one window centred on the clip and carries its phase along the clip, ``"sliding"`` one window per frame (DeepPhase's
-per-frame labels, ~T times the PD cost: ~5 s per 256 x 34 batch on 2 CPU cores with the default PD). The paper does not say which.
+per-frame labels, ~T times the PD cost: ~5 s per 256 x 34 batch on 2 CPU cores with the default PD). The paper does not
+say which. ``test_step`` (whole files, B = 1) always uses "sliding", since one window cannot describe a whole take.
 """
 from __future__ import annotations
 
@@ -126,8 +127,11 @@ class HIP(System):
         out["pose"] = pose
         return out
 
-    def losses(self, batch: Batch, out: dict) -> dict[str, torch.Tensor]:
-        """{"loss", "reconstruction", "parameters" (with P)}: eq. 11 with the weights of the docstring."""
+    def losses(self, batch: Batch, out: dict, pd_targets: str | None = None) -> dict[str, torch.Tensor]:
+        """{"loss", "reconstruction", "parameters" (with P)}: eq. 11 with the weights of the docstring.
+
+        ``pd_targets`` overrides the system's PD target mode (``test_step`` uses "sliding" on whole files).
+        """
         if batch["pose"].shape != out["pose"].shape:
             raise ValueError(f"batch['pose'] must be {tuple(out['pose'].shape)}, got {tuple(batch['pose'].shape)}")
         error = out["pose"] - batch["pose"]
@@ -135,14 +139,14 @@ class HIP(System):
         losses["loss"] = losses["reconstruction"]
         if self.enhancer is not None:
             with torch.no_grad():
-                targets = self.pd.sequence_parameters(batch, self.pd_targets)
+                targets = self.pd.sequence_parameters(batch, pd_targets or self.pd_targets)
             losses["parameters"] = self.enhancer.loss(out["phase"], targets)
             losses["loss"] = losses["loss"] + self.parameter_weight * losses["parameters"]
         return losses
 
     def _step(self, batch: Batch, stage: str) -> dict:
         out = self(batch)
-        losses = self.losses(batch, out)
+        losses = self.losses(batch, out, "sliding" if stage == "test" else None)
         size = batch["pose"].shape[0]
         for key, value in losses.items():
             self.log(f"{stage}/{key}", value, prog_bar=key == "loss", batch_size=size)
