@@ -11,10 +11,11 @@ Notes:
 - A BVH is read with ``every`` / ``offset`` (``every=8`` takes BEAT's 120 fps files to the 15 fps of training).
 - In an ``.npz`` the 3 angles of a joint are in the training BVH's channel order, which the file does not record:
   ``axis`` x / y / z then picks the 1st / 2nd / 3rd angle of the triplet. Positions need the file's ``positions``.
-- A PD state dict (``weights.pt`` of the stage cache, or a Lightning checkpoint's ``state_dict``) holds neither the
-  PD's input kind, its fps nor its amplitude rule: give ``pd_input`` (and ``stats``, the NormStats ``.npz``, for
-  ``"rotation"``) and ``pd_fps`` (default: the take's rate, which must be the rate the PD was trained at).
-  Channels, window, hidden size, kernel and the non-periodic branch are read from the weight shapes.
+- PD weights: a state dict (``weights.pt`` of the stage cache) or a Lightning checkpoint. Channels, window, hidden
+  size, kernel and the non-periodic branch are read from the weight shapes; the input kind, fps and amplitude
+  rule from ``pd_input`` / ``pd_fps``, else the checkpoint's ``hyper_parameters``, else the PD defaults
+  (velocity, 15 fps, deepphase). The take must be at the PD's fps. A ``"rotation"`` PD also needs ``stats``
+  (the NormStats ``.npz``) to normalise the poses.
 """
 from __future__ import annotations
 
@@ -88,12 +89,16 @@ def joint_trajectory(take: Take, joint: str, axis: str, quantity: str, where: Pa
     return take.rotations[:, j, order.index(axis) if order else _AXES.index(axis)]
 
 
-def load_pd(checkpoint: Path, input: str, fps: float) -> PeriodicityDisentanglement:
-    """A PD with the sizes of the weights in ``checkpoint`` (state dict or Lightning ``state_dict``), eval mode."""
+def load_pd(checkpoint: Path, input: str | None = None, fps: float | None = None) -> PeriodicityDisentanglement:
+    """A PD in eval mode with the weights of ``checkpoint``: a state dict (stage ``weights.pt``) or a Lightning
+    checkpoint. Sizes come from the weight shapes; ``input`` / ``fps`` / ``amplitude`` from the arguments, else the
+    checkpoint's ``hyper_parameters``, else the PD defaults (velocity, 15 fps, deepphase)."""
     try:
         state = torch.load(checkpoint, map_location="cpu", weights_only=True)
     except Exception as error:  # torch raises several types for foreign or pickled files
         raise ValueError(f"{checkpoint}: cannot load PD weights with weights_only=True ({error})") from None
+    hparams = state.get("hyper_parameters") if isinstance(state, dict) else None
+    hparams = hparams if isinstance(hparams, dict) else {}
     if isinstance(state, dict) and isinstance(state.get("state_dict"), dict):
         state = state["state_dict"]
     if not isinstance(state, dict) or "phase_weight" not in state or "encoder.0.weight" not in state:
@@ -101,8 +106,10 @@ def load_pd(checkpoint: Path, input: str, fps: float) -> PeriodicityDisentanglem
     channels, window, _ = state["phase_weight"].shape
     hidden, _, kernel = state["encoder.0.weight"].shape
     layers = sum(1 for k, v in state.items() if re.fullmatch(r"non_periodic\.\d+\.weight", k) and v.ndim == 3)
-    pd = PeriodicityDisentanglement(channels=channels, non_periodic=layers > 0, input=input, window=window, fps=fps,
-                                    hidden=hidden, kernel=kernel, np_layers=max(layers, 1))
+    pd = PeriodicityDisentanglement(
+        channels=channels, non_periodic=layers > 0, window=window, hidden=hidden, kernel=kernel,
+        np_layers=max(layers, 1), input=input or hparams.get("input", "velocity"),
+        fps=fps or hparams.get("fps", 15.0), amplitude=hparams.get("amplitude", "deepphase"))
     try:
         pd.load_state_dict(state)
     except RuntimeError as error:
@@ -138,7 +145,7 @@ def analyze(
     every: int = 1,
     offset: int = 0,
     pd_checkpoint: Path | None = None,
-    pd_input: Literal["velocity", "rotation"] = "velocity",
+    pd_input: Literal["velocity", "rotation"] | None = None,
     pd_fps: float | None = None,
     stats: Path | None = None,
 ) -> dict[str, Path]:
@@ -159,7 +166,10 @@ def analyze(
     plot_periodicity(signal, take.fps, bases, written["periodicity"], title=f"{motion.name}: {joint} {quantity} "
                      f"{axis} ({unit})")
     if pd_checkpoint is not None:
-        pd = load_pd(Path(pd_checkpoint), pd_input, take.fps if pd_fps is None else pd_fps)
+        pd = load_pd(Path(pd_checkpoint), pd_input, pd_fps)
+        if abs(pd.fps - take.fps) > 1e-6 * take.fps:
+            raise ValueError(f"{motion}: the take is at {take.fps:g} fps but the PD works at {pd.fps:g} fps; read "
+                             f"the BVH with every={take.fps / pd.fps:g} (or give pd_fps if the PD's rate is unknown)")
         written["manifold"] = out / "phase_manifold.png"
         plot_phase_manifold(phase_manifold(take, pd, stats, motion), None, written["manifold"],
                             title=f"{motion.name}: PD phase manifold (PCA)")

@@ -58,12 +58,22 @@ def test_pd_sizes_inferred_from_weights(tmp_path, non_periodic, np_layers):
     pd = PeriodicityDisentanglement(channels=3, window=9, hidden=8, kernel=5, non_periodic=non_periodic,
                                     np_layers=np_layers).eval()
     torch.save({"state_dict": pd.state_dict()}, tmp_path / "pd.ckpt")
-    loaded = load_pd(tmp_path / "pd.ckpt", "velocity", FPS)
-    assert (loaded.channels, loaded.window) == (3, 9)
+    loaded = load_pd(tmp_path / "pd.ckpt")
+    assert (loaded.channels, loaded.window, loaded.input, loaded.fps) == (3, 9, "velocity", 15.0)
     assert (loaded.non_periodic is None) == (not non_periodic)
     x = torch.randn(2, 9, 141)
     for a, b in zip(pd(x), loaded(x)):
         torch.testing.assert_close(a, b)
+
+
+def test_pd_settings_from_hyper_parameters_unless_given(tmp_path):
+    pd = PeriodicityDisentanglement(channels=2, window=7, hidden=4, input="rotation", fps=30.0,
+                                    amplitude="paper_literal")
+    torch.save({"state_dict": pd.state_dict(), "hyper_parameters": dict(pd.hparams)}, tmp_path / "pd.ckpt")
+    loaded = load_pd(tmp_path / "pd.ckpt")
+    assert (loaded.input, loaded.fps, loaded.amplitude) == ("rotation", 30.0, "paper_literal")
+    loaded = load_pd(tmp_path / "pd.ckpt", input="velocity", fps=15.0)
+    assert (loaded.input, loaded.fps) == ("velocity", 15.0)
 
 
 def test_analyze_writes_both_figures(tmp_path, take_bvh):
@@ -89,3 +99,19 @@ def test_analyze_errors(tmp_path, take_bvh):
     torch.save(PeriodicityDisentanglement(channels=3, window=9, hidden=8).state_dict(), tmp_path / "weights.pt")
     with pytest.raises(ValueError, match="give stats"):
         analyze(path, tmp_path, pd_checkpoint=tmp_path / "weights.pt", pd_input="rotation")
+    with pytest.raises(ValueError, match="the take is at 15 fps but the PD works at 30 fps"):
+        analyze(path, tmp_path, pd_checkpoint=tmp_path / "weights.pt", pd_fps=30.0)
+
+
+def test_rotation_pd_reads_normalised_poses(tmp_path, take_bvh):
+    from hipkit.analyze import phase_manifold
+    from hipkit.data.normalization import NormStats
+
+    path, bvh = take_bvh
+    stats = NormStats(torch.full((141,), 1.0), torch.full((141,), 4.0), torch.zeros(2), torch.ones(2), 0.0, 1.0, "x")
+    stats.save(tmp_path / "stats.npz")
+    pd = PeriodicityDisentanglement(channels=2, window=7, hidden=4, input="rotation").eval()
+    features = phase_manifold(load_take(path), pd, tmp_path / "stats.npz", path)
+    pose = bvh.motion[:, bvh.skeleton.rotation_columns(BEAT141_JOINTS)]
+    expected = pd.manifold({"pose": torch.as_tensor((pose[None] - 1.0) / 4.0, dtype=torch.float32)})[0]
+    torch.testing.assert_close(torch.as_tensor(features), expected)
