@@ -51,9 +51,16 @@ def reference_l1div(preds):
 
 
 def timed(fn):
-    start = time.perf_counter()
+    """(wall seconds, value); the process CPU seconds of the last call are kept in ``timed.cpu``."""
+    start, cpu = time.perf_counter(), time.process_time()
     value = fn()
+    timed.cpu = time.process_time() - cpu
     return time.perf_counter() - start, value
+
+
+def timed_with_cpu(fn):
+    wall, value = timed(fn)
+    return wall, timed.cpu, value
 
 
 def main() -> None:
@@ -82,25 +89,26 @@ def main() -> None:
         return metric.compute().item()
 
     rows = {
-        "FGD": timed(lambda: run(FGD(encoder), [p.astype(np.float32) for p in pose_p], [g.astype(np.float32) for g in pose_g])),
-        "SRGR": timed(lambda: run(SRGR(), pose_p, pose_g, sem)),
-        "L1Diversity": timed(lambda: run(L1Diversity(), pose_p)),
-        "BeatAlign": timed(lambda: run(BeatAlign(), pose_p, audio)),
-        "LAD": timed(lambda: run(LAD(names), face_p, face_g)),
-        "FAD": timed(lambda: run(FAD(), face_p, face_g)),
+        "FGD": timed_with_cpu(lambda: run(FGD(encoder), [p.astype(np.float32) for p in pose_p], [g.astype(np.float32) for g in pose_g])),
+        "SRGR": timed_with_cpu(lambda: run(SRGR(), pose_p, pose_g, sem)),
+        "L1Diversity": timed_with_cpu(lambda: run(L1Diversity(), pose_p)),
+        "BeatAlign": timed_with_cpu(lambda: run(BeatAlign(), pose_p, audio)),
+        "LAD": timed_with_cpu(lambda: run(LAD(names), face_p, face_g)),
+        "FAD": timed_with_cpu(lambda: run(FAD(), face_p, face_g)),
     }
     references = {"SRGR": timed(lambda: reference_srgr(pose_p, pose_g, sem)), "L1Diversity": timed(lambda: reference_l1div(pose_p))}
     feats_a, feats_b = rng.normal(size=(5568, 300)), rng.normal(size=(5568, 300))
     fd_ours = timed(lambda: frechet_distance(feats_a, feats_b, "corrected"))
     fd_ref = timed(lambda: float(np.real(np.trace(scipy.linalg.sqrtm(np.cov(feats_a, rowvar=False) @ np.cov(feats_b, rowvar=False))))))
     print(f"workload: {args.files} files x {args.seconds} s at {FPS} fps, torch threads {args.threads}")
-    for name, (seconds, value) in rows.items():
-        line = f"{name:12s} {seconds:7.2f} s  value {value:.6g}"
+    print("(wall = elapsed time; cpu = this process's CPU time over all its threads, robust to a shared machine)")
+    for name, (seconds, cpu, value) in rows.items():
+        line = f"{name:12s} wall {seconds:7.2f} s  cpu {cpu:7.2f} s  value {value:.6g}"
         if name in references:
             ref_seconds, ref_value = references[name]
             line += f"   numpy-loop reference {ref_seconds:.2f} s (x{ref_seconds / seconds:.1f}), same value: {np.isclose(value, ref_value)}"
         print(line)
-    print(f"{'total':12s} {sum(s for s, _ in rows.values()):7.2f} s")
+    print(f"{'total':12s} wall {sum(r[0] for r in rows.values()):7.2f} s  cpu {sum(r[1] for r in rows.values()):7.2f} s")
     print(f"Fréchet distance 300-d, 5568 rows: corrected {fd_ours[0]:.3f} s vs np.cov + scipy sqrtm {fd_ref[0]:.3f} s")
 
 

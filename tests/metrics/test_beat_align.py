@@ -98,6 +98,8 @@ def test_bad_input_errors():
         BeatAlign().update(torch.zeros(1, 100, 141), torch.zeros(2, 1000))
     with pytest.raises(ValueError, match="exceed the pose width"):
         beat_align_score(np.zeros((100, 27)), np.zeros(16000))
+    with pytest.raises(ValueError, match="pass a smaller t_start"):
+        beat_align_score(np.zeros((100, 141)), np.zeros(100 * SR // FPS))
     with pytest.raises(ValueError, match="mode"):
         BeatAlign(mode="new")
     with pytest.raises(ValueError, match="no file with audio onsets"):

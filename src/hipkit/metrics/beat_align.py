@@ -37,7 +37,13 @@ def beat_align_score(
     groups = groups or (OFFICIAL_GROUPS if mode == "official" else WRIST_GROUPS)
     if max(end for _, end in groups) > pose.shape[1]:
         raise ValueError(f"BeatAlign column groups {groups} exceed the pose width {pose.shape[1]}")
-    audio_times = beat_align_onsets(wave[int(t_start * sr) : int(t_end * sr)], sr, mode)
+    audio = wave[int(t_start * sr) : int(t_end * sr)]
+    if len(audio) < sr or pose.shape[0] <= t_start * fps + 2 * order:
+        raise ValueError(
+            f"BeatAlign scores from {t_start} s on: got {pose.shape[0]} frames at {fps} fps and "
+            f"{len(wave) / sr:.1f} s of audio; pass a smaller t_start for short clips"
+        )
+    audio_times = beat_align_onsets(audio, sr, mode)
     scores = []
     for begin, end in groups:
         speed = np.linalg.norm(np.diff(pose[:, begin:end].astype(np.float64), axis=0), axis=1)
@@ -50,8 +56,9 @@ class BeatAlign(Metric):
     """BeatAlign averaged over files (unweighted, as the official code; quirk Q8).
 
     ``update(pose, audio)``: pose (B, T, 141) de-normalised degrees at ``fps``; audio (B, S) waveform at ``sr``,
-    aligned to the poses. Onsets are computed on the waveform given: the official test fed the *normalised*
-    waveform (quirk Q6); pass whichever you want to compare with. Files without audio onsets are skipped.
+    aligned to the poses; each batch row is one whole file (test batches are B = 1). Onsets are computed on the
+    waveform given: the official test fed the *normalised* waveform (quirk Q6); pass whichever you want to compare
+    with. Files without audio onsets are skipped (the official code would divide by zero).
     """
 
     higher_is_better = True

@@ -44,7 +44,8 @@ def srgr_hits(
 class SRGR(Metric):
     """SRGR over files, weighted by frame count: Σ weighted hits / (Σ T · joints).
 
-    ``update(pred, target, semantic)``: pred, target (B, T, 141) de-normalised degrees, semantic (B, T) or None.
+    ``update(pred, target, semantic)``: pred, target (B, T, 141) de-normalised degrees, semantic (B, T) or None;
+    each batch row is one whole file (test batches are B = 1).
     Equals the official ``SRGR.avg()`` (per-file rate · T summed, divided by Σ T).
     """
 
