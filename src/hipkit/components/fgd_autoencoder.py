@@ -126,9 +126,10 @@ class FGDAutoencoder(Component):
     def load_official(self, path: str | os.PathLike) -> None:
         """Load the released ``ae_300.bin`` (HalfEmbeddingNet) strictly.
 
-        Accepted layouts (**uncertain**, inferred from PantoMatrix's ``load_checkpoints``): a dict with the weights
-        under ``model_state``, or a bare state dict; keys may carry a ``module.`` (DataParallel) prefix. Keys
-        ``pose_encoder.*`` map to ``encoder.*`` and ``decoder.*`` to ``decoder.*``; the rest of each key is identical.
+        PantoMatrix saves ``{"model_state": state_dict, "epoch": ..., "opt_state": ...}`` and strips a
+        ``module.`` (DataParallel) prefix when loading; a bare state dict is accepted too. Keys ``pose_encoder.*``
+        map to ``encoder.*``, ``decoder.*`` stay; the rest of each key follows the official module nesting. The
+        released file itself was not available here: the mapping is tested on a state dict built in that layout.
         """
         checkpoint = torch.load(path, map_location="cpu", weights_only=True)
         state = checkpoint.get("model_state", checkpoint) if isinstance(checkpoint, dict) else None
