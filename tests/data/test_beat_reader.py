@@ -177,3 +177,10 @@ def test_positions_ignore_root_translation(tmp_path):
 def test_stereo_44k_audio_is_resampled(tmp_path):
     out = _take(tmp_path, seconds=2.0, audio_rate=44100, audio_channels=2)
     assert out["audio"].shape == (32000,) and out["audio"].dtype == np.float32
+
+
+def test_motion_that_is_not_120_fps_is_rejected(tmp_path):
+    write_take(tmp_path / "2", STEM)
+    write_bvh(tmp_path / "2" / f"{STEM}.bvh", beat_skeleton(), motion_rows(200), 1 / 60)
+    with pytest.raises(ValueError, match=rf"{STEM}\.bvh: Frame Time 0\.0166667 s; BEAT motion is 120 fps"):
+        preprocess(_only(tmp_path), FrameEnergy())

@@ -31,14 +31,14 @@ import numpy as np
 
 from hipkit.audio.base import AudioEncoder
 from hipkit.data import annotations
-from hipkit.data.bvh import beat_frame_offset, read_bvh
-from hipkit.data.bvh_hierarchy import parse_hierarchy
+from hipkit.data.bvh import read_bvh
 from hipkit.data.kinematics import joint_positions
 from hipkit.data.skeleton import BEAT141_JOINTS
 from hipkit.data.splits import Split, half_offset, split_of
 from hipkit.data.wav import load_wave
 
-POSE_FPS, AUDIO_RATE = 15, 16000
+POSE_FPS, AUDIO_RATE, MOTION_FPS = 15, 16000, 120
+MOTION_EVERY = MOTION_FPS // POSE_FPS  # 8
 FACE_EVERY = annotations.FACE_FPS // POSE_FPS  # 4
 DURATION_TOLERANCE_S = 1.0
 AUDIO_EXTENSIONS = (".wav", ".flac", ".mp3")
@@ -121,14 +121,10 @@ def discover(root: Path, speakers: list[int]) -> tuple[list[BeatFile], dict[str,
 
 def _read_pose(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """BVH -> (pose (N, 141) float32 degrees, positions (N, 47, 3) float32 cm) at 15 fps, BEAT's line offset."""
-    with open(path, "rb") as handle:
-        lines = (raw.decode("utf-8", errors="replace").rstrip("\r\n") for raw in handle)
-        _, _, file_frame_time, header_lines = parse_hierarchy(lines, str(path))
-    every = round(1.0 / (POSE_FPS * file_frame_time)) if file_frame_time > 0 else 0
-    if every < 1 or abs(every * file_frame_time * POSE_FPS - 1.0) > 1e-3:
-        raise ValueError(f"{path}: Frame Time {file_frame_time} s is not a whole multiple of 1/{POSE_FPS} s "
-                         "(BEAT motion is 120 fps)")
-    motion = read_bvh(path, every=every, offset=beat_frame_offset(header_lines, every))
+    motion = read_bvh(path, every=MOTION_EVERY, offset="beat")
+    if abs(motion.frame_time * POSE_FPS - 1.0) > 1e-3:
+        raise ValueError(f"{path}: Frame Time {motion.frame_time / MOTION_EVERY:.6g} s; BEAT motion is "
+                         f"{MOTION_FPS} fps (Frame Time {1 / MOTION_FPS:.6g} s)")
     try:
         columns = motion.skeleton.rotation_columns(BEAT141_JOINTS)
         positions = joint_positions(motion, joints=BEAT141_JOINTS, root_translation=False)
