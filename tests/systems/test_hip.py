@@ -197,3 +197,18 @@ def test_config_with_short_class_names_instantiates_an_ablation():
     assert model.face is None and model.pd.channels == 2
     assert model.configure_optimizers().param_groups[0]["lr"] == 5e-4
     assert model.predict_step(random_batch())["pose"].shape == (2, 12, 141)
+
+
+def test_pd_trained_alone_by_lightning_loads_into_hip(tmp_path):
+    import lightning as L
+
+    torch.manual_seed(0)
+    pd = make_pd()
+    loader = torch.utils.data.DataLoader([random_batch(b=2, seed=i) for i in range(2)], batch_size=None)
+    trainer = L.Trainer(max_steps=2, logger=False, enable_checkpointing=False, enable_progress_bar=False,
+                        enable_model_summary=False, default_root_dir=tmp_path)
+    trainer.fit(pd, loader, loader)
+    trainer.save_checkpoint(tmp_path / "pd.ckpt")
+    model = make_hip(pd_checkpoint=tmp_path / "pd.ckpt")
+    for name, value in pd.state_dict().items():
+        assert torch.equal(model.pd.state_dict()[name], value), name
