@@ -194,7 +194,7 @@ def test_brow_raises_go_with_head_nods(corpus):
         brow = weights[:, names.index("browInnerUp")]
         if brow.std() > 0.02:
             correlations.append(np.corrcoef(brow, neck_x)[0, 1])
-    assert len(correlations) >= 4 and np.median(correlations) > 0.3
+    assert len(correlations) >= 4 and np.median(correlations) > 0.5
 
 
 def test_periodic_part_at_speaker_frequencies():

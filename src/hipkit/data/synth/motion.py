@@ -34,7 +34,7 @@ from .timeline import Timeline
 FPS = 120
 SIDES = ("Right", "Left")
 REST_POSTURE = {"Arm": (0, 8, 78), "ForeArm": (0, 15, 0), "Hand": (0, 0, 5)}
-SPEAKING_POSTURE = {"Arm": (0, 25, 66), "ForeArm": (-15, 65, 0), "Hand": (0, 0, 0)}
+SPEAKING_POSTURE = {"Arm": (0, 20, 72), "ForeArm": (-15, 55, 0), "Hand": (0, 0, 0)}
 HARMONICS = (1.0, 0.45, 0.2)
 # (joint, axis, degrees) of the periodic sway and of the arm oscillation (arm parts are per side).
 SWAY = [("Hips", 1, 1.0), ("Spine", 2, 1.2), ("Spine1", 1, 1.0), ("Spine2", 0, 0.8), ("Spine3", 2, 0.6),

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .lexicon import CONTENT_WORDS, FRICATIVE, FUNCTION_WORDS, KEYWORDS, NO_ONSET, PLOSIVE, LexWord
+from .lexicon import CONTENT_WORDS, FRICATIVE, FUNCTION_WORDS, KEYWORDS, NO_ONSET, PLOSIVE, SONORANT, LexWord
 from .styles import EmotionStyle, SpeakerStyle
 
 # Semantic TXT type codes (beat_format.md 4.4) and the score hipkit writes for each (assumed; BEAT's example
@@ -29,7 +29,7 @@ SEMANTIC_SCORES = {"01_beat": 0.2, "02_deictic_l": 0.4, "03_deictic_m": 0.5, "04
                    "05_iconic_l": 0.6, "06_iconic_m": 0.7, "07_iconic_h": 0.8, "08_metaphoric_l": 0.8,
                    "09_metaphoric_m": 0.9, "10_metaphoric_h": 1.0}
 _FIRST_CODE = {"deictic": 2, "iconic": 5, "metaphoric": 8}
-_ONSET_FRACTION = {NO_ONSET: 0.0, PLOSIVE: 0.28, FRICATIVE: 0.35}
+_ONSET_FRACTION = {NO_ONSET: 0.0, PLOSIVE: 0.28, FRICATIVE: 0.35, SONORANT: 0.2}
 EMPHASIS_ACCENT = 0.7
 
 
@@ -129,7 +129,7 @@ def make_timeline(rng: np.random.Generator, duration: float, speaker: SpeakerSty
             for i, (vowel, onset) in enumerate(zip(word.vowels, word.onsets)):
                 stressed = i == word.stress
                 length = np.clip(rng.lognormal(0.0, 0.15), 0.7, 1.4) / rate * (1.35 if stressed else 0.8 if word.stress < 0 else 1.0)
-                nucleus = t + length * _ONSET_FRACTION.get(onset, 0.2)
+                nucleus = t + length * _ONSET_FRACTION[onset]
                 accent = 0.0
                 if stressed and (word.gesture or rng.random() < 0.55):
                     accent = rng.uniform(0.7, 1.0) if word.gesture else rng.uniform(0.4, 1.0)
