@@ -51,7 +51,8 @@ class VideoLoggingCallback(L.Callback):
         with torch.no_grad():
             out = pl_module(batch)
         folder = Path(trainer.log_dir or trainer.default_root_dir) / "media"
-        paths = self.render(out, batch, trainer.datamodule, folder, trainer.current_epoch, getattr(pl_module, "pd", None))
+        pd = getattr(pl_module, "pd", None)
+        paths = self.render(out, batch, trainer.datamodule, folder, trainer.current_epoch, pd)
         logger = trainer.logger
         if logger is not None and hasattr(logger, "log_video"):
             logger.log_video(self.key, [str(paths["video"])], step=trainer.global_step, format=["mp4"])

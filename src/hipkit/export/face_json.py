@@ -37,7 +37,7 @@ def write_face_json(
     fps_in: float,
     fps_out: float | None = 60.0,
 ) -> None:
-    """Write ``face`` (T, F) blendshape weights at ``fps_in`` as BEAT face JSON at ``fps_out`` (None: fps_in); atomic."""
+    """Write ``face`` (T, F) weights at ``fps_in`` as BEAT face JSON at ``fps_out`` (None: ``fps_in``); atomic."""
     path = Path(path)
     face = np.asarray(face, dtype=np.float64)
     if face.ndim != 2 or len(face) == 0 or face.shape[1] != len(names):
