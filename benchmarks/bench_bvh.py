@@ -72,11 +72,24 @@ def python_reference(path: Path, every: int) -> list[list[float]]:
     return rows
 
 
-def pybvh_pipeline(path: Path):
+def pybvh_pipeline(path: Path, centered: str = "world"):
+    """-> pybvh Bvh object and its (F, J, 3) joint positions."""
     import pybvh
 
     bvh = pybvh.read_bvh_file(path, world_up="+y")
-    return bvh.joint_positions(centered="world")
+    return bvh, bvh.joint_positions(centered=centered)
+
+
+def check_agreement(path: Path) -> None:
+    """hipkit's 15 fps rows equal the Python loop's; its 47 positions equal pybvh's FK (root translation removed)."""
+    pose, positions = hipkit_pipeline(path, 8)
+    bvh = read_bvh(path, every=8, offset="beat")
+    np.testing.assert_array_equal(bvh.motion, python_reference(path, 8))
+    theirs, their_positions = pybvh_pipeline(path, centered="skeleton")
+    columns = [theirs.joint_names.index(name) for name in BEAT141_JOINTS]
+    rows = np.flatnonzero((bvh.header_lines + np.arange(len(their_positions))) % 8 == 0)  # BEAT's kept rows
+    error = np.abs(their_positions[rows][:, columns] - positions).max()
+    print(f"check: 15 fps rows identical to the Python loop; max |FK - pybvh FK| over 47 joints = {error:.2e} cm")
 
 
 def best_time(function, repeat: int) -> tuple[float, float]:
@@ -111,6 +124,7 @@ def main() -> None:
         hipkit_pipeline(path, 1)
         print(f"first hipkit call in this process (includes numba JIT or cache load): "
               f"{time.perf_counter() - start:.3f} s")
+        check_agreement(path)
         results = {
             "(a)  hipkit read + 141 + FK(47), 120 fps": best_time(lambda: hipkit_pipeline(path, 1), args.repeat),
             "(a8) hipkit, BEAT 15 fps (every 8)": best_time(lambda: hipkit_pipeline(path, 8), args.repeat),

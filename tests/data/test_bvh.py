@@ -194,3 +194,15 @@ def test_malformed_row_is_found_even_when_not_kept(tmp_path, engine):
     path = _write_text(tmp_path, HAND_WRITTEN.replace("-11 1e-3", "1e-3"))
     with pytest.raises(ValueError, match="motion row 1"):
         read_bvh(path, every=2, offset=0)
+
+
+def test_offset_beat_and_bad_offsets(tmp_path):
+    path = tmp_path / "rows.bvh"
+    skeleton = BvhSkeleton(["Root"], [-1], np.zeros((1, 3)), [["Xrotation"]])
+    write_bvh(path, skeleton, np.arange(20.0)[:, None], 0.01)
+    header_lines = read_bvh(path).header_lines  # 9 lines -> BEAT keeps file lines 16, 24 = rows 7, 15
+    assert header_lines == 9
+    np.testing.assert_array_equal(read_bvh(path, every=8, offset="beat").motion[:, 0], [7, 15])
+    for bad in (-1, "first", 1.5):
+        with pytest.raises(ValueError, match=r"offset an int >= 0 or 'beat'"):
+            read_bvh(path, every=8, offset=bad)

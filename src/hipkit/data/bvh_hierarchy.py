@@ -101,7 +101,7 @@ def parse_hierarchy(lines, path: str) -> tuple[BvhSkeleton, int, float, int]:
     section = None  # None -> "HIERARCHY" -> "MOTION"
     frames = None
     for number, raw in enumerate(lines):
-        line = raw.strip()
+        line = raw.strip().lstrip("\ufeff")  # tolerate a UTF-8 byte-order mark
         where = f"{path}:{number + 1}"
         keyword, _, rest = line.replace("\t", " ").partition(" ")
         if not line:

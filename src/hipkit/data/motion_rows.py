@@ -1,14 +1,16 @@
 """Fast text -> float64 parsing of BVH motion rows (the part of ``read_bvh`` that touches every byte).
 
-``parse_rows(data, width, every, offset, start)`` scans the motion rows ``data[start:]`` once: it counts the values on *every* row (so a
-malformed row is found even when it is not kept) and converts the kept rows ``offset, offset + every, ...``.
+``parse_rows(data, width, every, offset, start)`` reads the rows in ``data[start:]``: it counts the values on *every*
+row (so a malformed row is found even when it is not kept) and converts only the kept rows ``offset, offset + every,
+...``. Values of rows that are not kept are counted, not converted (so a NaN there goes unnoticed).
 
 Two engines, same results:
-- numba (a dependency of librosa, so normally installed): one compiled pass over the bytes. Plain decimals
-  (``[-+]digits[.digits]``, at most 15 digits) are converted exactly (integer mantissa / power of ten, both exact in
-  float64, so the result is the correctly rounded value that ``float()`` gives); any other token (exponent, nan, inf,
-  longer numbers, garbage) marks its row for ``float()`` per token.
-- NumPy fallback when numba is missing: vectorised token count + ``np.fromstring``.
+- numba (a hard dependency of librosa, hence of hipkit): a SIMD-friendly counting pass over 64-byte blocks, then a
+  compiled conversion of the kept rows. Plain decimals (``[-+]digits[.digits]``, at most 15 digits) are converted
+  exactly (integer mantissa / power of ten, both exact in float64, so the result is the correctly rounded value
+  ``float()`` gives); any other token (exponent, nan, inf, longer numbers, garbage) sends its row to ``float()``.
+  Compiled code is cached next to this file (first call in a fresh environment compiles for ~2-3 s).
+- NumPy fallback when numba is missing: vectorised token count + ``np.fromstring`` (about 10x slower).
 """
 from __future__ import annotations
 
