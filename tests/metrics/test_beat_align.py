@@ -72,6 +72,17 @@ def test_click_track_official_times_are_scaled_by_16000_over_22050():
     assert (lead > 0).all() and (lead < 0.25).all()
 
 
+def test_gain_does_not_change_onsets():  # quirk Q6: the official code fed the std-scaled waveform
+    rng = np.random.default_rng(1)
+    wave = rng.normal(scale=1e-2, size=12 * SR).astype(np.float32)
+    for second in np.sort(rng.uniform(0.5, 11.5, 20)):
+        start = int(second * SR)
+        wave[start : start + 800] += (rng.random() * np.sin(np.arange(800) * 0.2)).astype(np.float32)
+    onsets = beat_align_onsets(wave, SR, "official")
+    assert len(onsets) > 10
+    np.testing.assert_array_equal(beat_align_onsets(wave / 0.0731, SR, "official"), onsets)
+
+
 def test_gahr_edge_cases():
     assert gahr(np.array([]), np.array([1.0]), 0.3) == 0.0
     assert gahr(np.array([1.0]), np.array([]), 0.3) is None

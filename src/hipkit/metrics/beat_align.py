@@ -31,7 +31,10 @@ def beat_align_score(
     local minima (``order``), time = index / fps. Score = GAHR (σ) per group, averaged over groups.
     ``groups`` defaults to the official single group 141[36:39] (``official``) or both wrists (``corrected``).
     Returns None when the audio slice has no onsets (the file then does not count).
+    Euler-angle speed is kept in both modes: a ±180° wrap would show as a spike (quirk Q7, not corrected).
     """
+    if mode not in MODES:
+        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
     if pose.ndim != 2:
         raise ValueError(f"BeatAlign expects a (T, D) pose sequence, got shape {pose.shape}")
     groups = groups or (OFFICIAL_GROUPS if mode == "official" else WRIST_GROUPS)
@@ -57,8 +60,8 @@ class BeatAlign(Metric):
 
     ``update(pose, audio)``: pose (B, T, 141) de-normalised degrees at ``fps``; audio (B, S) waveform at ``sr``,
     aligned to the poses; each batch row is one whole file (test batches are B = 1). Onsets are computed on the
-    waveform given: the official test fed the *normalised* waveform (quirk Q6); pass whichever you want to compare
-    with. Files without audio onsets are skipped (the official code would divide by zero).
+    waveform given: the official test fed the *normalised* waveform (quirk Q6); a pure gain leaves the onsets
+    unchanged, the mean shift can move a few backtracked onsets by some frames (RMS includes DC). Files without audio onsets are skipped (the official code would divide by zero).
     """
 
     higher_is_better = True
