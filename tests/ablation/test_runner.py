@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from hipkit.ablation.plan import PlanError, load_plan
-from hipkit.ablation.runner import ablate, child_env, fit_command, run_names
+from hipkit.ablation.runner import CONFIG_FILE, ablate, child_env, fit_command, run_names, stale_runs
 
 TESTS = Path(__file__).resolve().parents[1]
 TOY = TESTS / "ablation" / "toy.yaml"
@@ -54,6 +54,17 @@ def test_commands_runs_and_wandb_environment(tmp_path):
     assert env["HIPKIT_RUNS"] == str((tmp_path / "runs").resolve())
 
 
+def test_runs_made_with_another_config_are_found(tmp_path):
+    plan = load_plan(write_plan(tmp_path, TWO.format(marker="x")))
+    runs, now = tmp_path / "runs", {"base": "# lightning==2.7\nlevel: 1.0\n", "more": "level: 3.5\nwidth: 4\n"}
+    for name, text in [("toy/base", "# lightning==2.6\nlevel: 1.0\n"), ("toy/more/seed1", "level: 3.0\nwidth: 4\n")]:
+        (runs / name).mkdir(parents=True)
+        (runs / name / CONFIG_FILE).write_text(text)
+    assert stale_runs(plan, list(plan.variants), now, runs, seeds=1) == []  # base: only the version header differs
+    assert stale_runs(plan, list(plan.variants), now, runs, seeds=2) == [
+        f"  {runs / 'toy/more/seed1'}:\n    @@ -1 +1 @@\n    -level: 3.0\n    +level: 3.5"]
+
+
 def test_unknown_only_name_fails(tmp_path):
     with pytest.raises(PlanError, match="--only names unknown variant.s. less; variants: base, more"):
         ablate(write_plan(tmp_path, TWO.format(marker="x")), only=["more", "less"], runs=tmp_path / "runs")
@@ -97,6 +108,7 @@ def test_failed_variant_does_not_stop_the_others_and_a_rerun_finishes(tmp_path, 
     assert "toy failure" in (runs / "toy" / "base" / "log.txt").read_text()
     first = json.loads((runs / "toy" / "results.json").read_text())
     assert [r["status"] for r in first["rows"]] == ["failed (exit 1)", "ok"]
+    assert "level: 3.5" in (runs / "toy" / "more" / CONFIG_FILE).read_text()
     finished = runs / "toy" / "more" / "test_metrics.json"
     stamp = finished.stat().st_mtime_ns
 
@@ -111,6 +123,11 @@ def test_failed_variant_does_not_stop_the_others_and_a_rerun_finishes(tmp_path, 
     assert (score["mean"], score["delta"], score["paper_delta"]) == (3.5, 2.5, -2.5)
     assert (other["mean"], other["delta"], other["paper_delta"]) == (7.0, 5.0, None)
     assert "| more | 3.5 | 7.5 | +2.5 | −2.5 | 7 | 1 | +5 |  | ok |" in (runs / "toy" / "results.md").read_text()
+
+    plan.write_text(plan.read_text().replace("level: 3.5", "level: 4.0"))  # edited plan: no silent reuse
+    with pytest.raises(PlanError, match=r"1 run\(s\) were made with another config(.|\n)*-    level: 3.5"):
+        ablate(plan, runs=runs)
+    assert finished.stat().st_mtime_ns == stamp
 
 
 @pytest.mark.slow

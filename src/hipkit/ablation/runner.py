@@ -7,12 +7,15 @@ write and print the results table.
   ``--seed_everything k``; with one seed the recipe's own seed is kept). The child's output goes to ``log.txt`` there.
 - Resumable: a run with ``test_metrics.json`` is skipped; an interrupted one resumes from its ``last.ckpt`` (done by
   ``hipkit fit``); a failed one is reported (exit code, tail of its log) and the others still run.
+- Each run folder keeps the variant's resolved config as checked (``ablation_config.yaml``); if the plan or a recipe
+  changed since, the runner stops before running anything rather than skip or resume a run of another config.
 - wandb: each child gets ``WANDB_RUN_GROUP=<plan>``, ``WANDB_JOB_TYPE=ablation``, ``WANDB_TAGS=<plan>,<variant>``
   (wandb reads them in ``wandb.init``; the run's name is its run name ``<plan>/<variant>``); at the end a run of
   job type ``ablation-summary`` logs the results table. ``WANDB_MODE`` (offline by default) is honoured.
 """
 from __future__ import annotations
 
+import difflib
 import json
 import os
 import subprocess
@@ -23,9 +26,11 @@ from pathlib import Path
 
 from hipkit.ablation.plan import Plan, PlanError, Variant, load_plan
 from hipkit.ablation.table import METRICS_FILE, Row, collect, flat_rows, write_results
+from hipkit.export.atomic import atomic_output
 from hipkit.runs import runs_root
 
 LOG_FILE = "log.txt"
+CONFIG_FILE = "ablation_config.yaml"
 TAIL_LINES = 20
 
 
@@ -75,6 +80,24 @@ def check_variants(plan: Plan, variants: list[Variant], root: Path) -> dict[str,
         raise PlanError(f"{plan.path}: {len(failed)} of {len(variants)} variant(s) do not parse; nothing was run.\n"
                         f"{report}")
     return {name: a["config"] for name, a in answers.items()}
+
+
+def _comparable(config: str) -> list[str]:
+    """The config's lines without the ``# lightning.pytorch==x.y`` header (a version bump keeps results valid)."""
+    return [line for line in config.splitlines() if not line.startswith("#")]
+
+
+def stale_runs(plan: Plan, variants: list[Variant], configs: dict[str, str], root: Path, seeds: int) -> list[str]:
+    """A message for every existing run whose ``ablation_config.yaml`` differs from the variant's config now."""
+    stale = []
+    for variant in variants:
+        for name, _ in run_names(plan, variant, seeds):
+            saved = root / name / CONFIG_FILE
+            if saved.is_file() and _comparable(saved.read_text()) != _comparable(configs[variant.name]):
+                diff = difflib.unified_diff(_comparable(saved.read_text()), _comparable(configs[variant.name]),
+                                            "ran with", "plan now", n=0, lineterm="")
+                stale.append(f"  {root / name}:\n    " + "\n    ".join(list(diff)[2:12]))
+    return stale
 
 
 def _tail(path: Path, lines: int = TAIL_LINES) -> str:
@@ -131,6 +154,12 @@ def ablate(plan: Path, dry_run: bool = False, only: list[str] | None = None, see
     root = Path(runs) if runs is not None else runs_root()
     folder = root / plan.name
     configs = check_variants(plan, variants, root)
+    if stale := stale_runs(plan, variants, configs, root, seeds):
+        message = (f"{plan.path}: {len(stale)} run(s) were made with another config; delete them to rerun with the "
+                   "plan's config, or restore the plan:\n" + "\n".join(stale))
+        if not dry_run:
+            raise PlanError(message + "\nNothing was run.")
+        print(f"warning: {message}", flush=True)
     if dry_run:
         for variant in variants:
             print(f"# === {plan.name}/{variant.name}: hipkit fit {' '.join(plan.fit_args(variant))}\n"
@@ -144,6 +173,8 @@ def ablate(plan: Path, dry_run: bool = False, only: list[str] | None = None, see
             print(f"{step}: finished before, skipped", flush=True)
             continue
         print(f"{step}: running (log: {run_dir / LOG_FILE})", flush=True)
+        with atomic_output(run_dir / CONFIG_FILE) as temp:
+            temp.write_text(configs[variant.name])
         start = time.perf_counter()
         code = run_variant(fit_command(plan, variant, name, seed), child_env(plan, variant, root), run_dir)
         if code == 0 and (run_dir / METRICS_FILE).is_file():
