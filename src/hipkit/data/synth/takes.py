@@ -3,7 +3,7 @@
 ``plan_corpus(minutes)`` -> list of ``TakePlan``, one per file, for the speakers 2, 4, 6, 8.
 
 - Each speaker has a fixed pool of test, val and train takes (``_POOLS``), chosen under BEAT's 4-hour-speaker split
-  rule (beat_format.md 5.2, re-implemented in ``beat_split``) so that the test takes are first-of-block emotion
+  rule (beat_format.md 5.2, ``hipkit.data.splits.four_hour_split``) so that the test takes are first-of-block emotion
   takes / 1..8 / conversation 1, val takes last-of-block / 57..64 / conversation 12, train takes the rest.
 - Files are drawn from the pools in the slot order ``TVrrrrTrr`` then ``VTrrr`` repeated (T test, V val, r train):
   with the default size (9 files per speaker) that is 2 test, 1 val, 6 train per speaker, 67 % train, and all 8
@@ -15,7 +15,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .styles import EMOTION_BLOCK_STARTS, LAST_SPEECH_TAKE, SPEAKERS, emotion_of_take
+from hipkit.data.splits import four_hour_split
+
+from .styles import SPEAKERS, emotion_of_take
 
 TARGET_FILE_SECONDS = 24.0
 MIN_FILE_SECONDS = 4.0
@@ -62,19 +64,7 @@ class TakePlan:
 
     @property
     def split(self) -> str:
-        return beat_split(self.kind, self.take)
-
-
-def beat_split(kind: int, take: int) -> str:
-    """BEAT v1 split of a 4-hour speaker's take: ``"train"``, ``"val"`` or ``"test"`` (beat_format.md 5.2)."""
-    if kind == 1:
-        return "test" if take == 1 else "val" if take == 12 else "train"
-    block_ends = [start - 1 for start in EMOTION_BLOCK_STARTS[1:]] + [LAST_SPEECH_TAKE]
-    if take <= 8 or take in EMOTION_BLOCK_STARTS:
-        return "test"
-    if 57 <= take <= 64 or take in block_ends:
-        return "val"
-    return "train"
+        return four_hour_split(self.kind, self.take)
 
 
 def files_per_speaker(minutes: float) -> int:
