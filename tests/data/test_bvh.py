@@ -182,6 +182,8 @@ def test_pybvh_reads_our_file_with_the_same_angles(tmp_path):
      r"unknown channel names \['Wrotation'\]"),
     (lambda t: t.replace("CHANNELS 3 Xrotation", "CHANNELS 4 Xrotation"), r"expected 'CHANNELS <n> <n channel"),
     (lambda t: t.replace("OFFSET 0 10 0", "OFFSET 0 10"), r":8 OFFSET: expected 3 finite number"),
+    (lambda t: t.replace("MOTION", "ROOT Other\n{\n}\nMOTION"), r":21: a second ROOT"),
+    (lambda t: t.replace("\tJOINT Leg", "\tJOINT Foo\n\tJOINT Leg"), r":16: unexpected line 'JOINT Leg'"),
 ])
 def test_bad_files_raise_naming_file_and_problem(tmp_path, engine, edit, message):
     path = _write_text(tmp_path, edit(HAND_WRITTEN), name="broken.bvh")

@@ -110,25 +110,26 @@ def parse_hierarchy(lines, path: str) -> tuple[BvhSkeleton, int, float, int]:
             raise ValueError(f"{path}: no HIERARCHY section; the first line is {line[:40]!r}")
         if keyword == "HIERARCHY" and section is None:
             section = "HIERARCHY"
-        elif section == "MOTION" and keyword == "Frames:" and frames is None:
-            frames = _numbers(rest, 1, f"{where} Frames:")[0]
+        elif section == "MOTION" and line.startswith("Frames:") and frames is None:
+            frames = _numbers(line[len("Frames:"):], 1, f"{where} Frames:")[0]
             if frames != int(frames) or frames < 0:
-                raise ValueError(f"{where}: Frames: must be a whole number >= 0, got {rest!r}")
+                raise ValueError(f"{where}: Frames: must be a whole number >= 0, got {line!r}")
         elif section == "MOTION" and line.startswith("Frame Time:") and frames is not None:
             frame_time = _numbers(line[len("Frame Time:"):], 1, f"{where} Frame Time:")[0]
             return BvhSkeleton(names, parents, np.array(offsets).reshape(-1, 3), channels, end_sites), \
                 int(frames), frame_time, number + 1
         elif section == "MOTION":
             raise ValueError(f"{where}: expected 'Frames: <n>' then 'Frame Time: <seconds>' after MOTION, got {line!r}")
-        elif keyword in ("ROOT", "JOINT") and rest.strip():
-            if (keyword == "ROOT") == bool(names):
-                raise ValueError(f"{where}: {'only one ROOT is supported' if names else 'expected ROOT first'}")
+        elif keyword == "ROOT" and names and not stack:
+            raise ValueError(f"{where}: a second ROOT; only one ROOT per file is supported")
+        elif (keyword == "ROOT" and not names or keyword == "JOINT" and stack and stack[-1] >= 0) and rest.strip() \
+                and pending is None:
             parents.append(stack[-1] if stack else -1)
             names.append(rest.strip())
             offsets.append([0.0, 0.0, 0.0])
             channels.append([])
             pending = len(names) - 1
-        elif keyword == "End" and rest.strip() == "Site" and stack and stack[-1] >= 0:
+        elif keyword == "End" and rest.strip() == "Site" and stack and stack[-1] >= 0 and pending is None:
             pending = -1
         elif line == "{" and pending is not None:
             stack.append(pending)
