@@ -161,16 +161,18 @@ def analyze(
     take.rotations = take.rotations[start:stop]
     take.positions = None if take.positions is None else take.positions[start:stop]
     signal = joint_trajectory(take, joint, axis, quantity, motion)
-    unit = "cm" if quantity == "position" else "deg"
-    written = {"periodicity": out / f"periodicity_{joint}_{quantity}_{axis}.png"}
-    plot_periodicity(signal, take.fps, bases, written["periodicity"], title=f"{motion.name}: {joint} {quantity} "
-                     f"{axis} ({unit})")
-    if pd_checkpoint is not None:
+    features = None
+    if pd_checkpoint is not None:  # everything is checked before the first picture is written
         pd = load_pd(Path(pd_checkpoint), pd_input, pd_fps)
         if abs(pd.fps - take.fps) > 1e-6 * take.fps:
             raise ValueError(f"{motion}: the take is at {take.fps:g} fps but the PD works at {pd.fps:g} fps; read "
                              f"the BVH with every={take.fps / pd.fps:g} (or give pd_fps if the PD's rate is unknown)")
+        features = phase_manifold(take, pd, stats, motion)
+    unit = "cm" if quantity == "position" else "deg"
+    written = {"periodicity": out / f"periodicity_{joint}_{quantity}_{axis}.png"}
+    plot_periodicity(signal, take.fps, bases, written["periodicity"], title=f"{motion.name}: {joint} {quantity} "
+                     f"{axis} ({unit})")
+    if features is not None:
         written["manifold"] = out / "phase_manifold.png"
-        plot_phase_manifold(phase_manifold(take, pd, stats, motion), None, written["manifold"],
-                            title=f"{motion.name}: PD phase manifold (PCA)")
+        plot_phase_manifold(features, None, written["manifold"], title=f"{motion.name}: PD phase manifold (PCA)")
     return written

@@ -115,3 +115,13 @@ def test_rotation_pd_reads_normalised_poses(tmp_path, take_bvh):
     pose = bvh.motion[:, bvh.skeleton.rotation_columns(BEAT141_JOINTS)]
     expected = pd.manifold({"pose": torch.as_tensor((pose[None] - 1.0) / 4.0, dtype=torch.float32)})[0]
     torch.testing.assert_close(torch.as_tensor(features), expected)
+
+
+def test_nothing_is_written_when_an_argument_is_wrong(tmp_path, take_bvh):
+    path, _ = take_bvh
+    (tmp_path / "bad.pt").write_bytes(b"junk")
+    with pytest.raises(ValueError):
+        analyze(path, tmp_path / "figures", pd_checkpoint=tmp_path / "bad.pt")
+    with pytest.raises(ValueError, match="bases must be in 1..20"):
+        analyze(path, tmp_path / "figures", bases=21)
+    assert not (tmp_path / "figures").exists()
