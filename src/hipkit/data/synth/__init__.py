@@ -3,7 +3,8 @@
 ``synthesize(out, minutes=14.0, seed=0, progress=True) -> out`` writes
 ``<out>/<speaker_id>/<spk>_<name>_<type>_<take>_<take>.{bvh,json,wav,TextGrid,csv,txt}`` and, last,
 ``<out>/synth.json`` (generator version, seed, minutes, file list). A rerun into a folder whose manifest matches
-does nothing (missing files are rewritten); a folder holding a different corpus is refused. Same seed -> byte-identical files.
+does nothing (if files are missing, all are rewritten); a folder holding a different corpus is refused.
+Same seed -> byte-identical files.
 
 Generative process (per file; every random draw comes from ``SeedSequence([seed, speaker, type, take])``):
 

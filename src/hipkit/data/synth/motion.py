@@ -56,52 +56,55 @@ def _harmonics(phase: np.ndarray, offsets: np.ndarray) -> np.ndarray:
     return sum(h * np.sin(k * phase + o) for k, (h, o) in enumerate(zip(HARMONICS, offsets), start=1))
 
 
-def synthesize_motion(rng: np.random.Generator, timeline: Timeline, speaker_id: int, speaker: SpeakerStyle,
-                      emotion: EmotionStyle) -> np.ndarray:
-    """(F, 228) channel values, F = round(duration * 120)."""
-    frames = int(round(timeline.duration * FPS))
-    t = np.arange(frames) / FPS
-    angles = np.zeros((frames, NUM_JOINTS, 3))
+def _add(angles: np.ndarray, joint: str, values) -> None:
+    """Add (T, 3) or (3,) degrees to one joint of ``angles`` (T, 75, 3)."""
+    angles[:, JOINT_INDEX[joint]] += values
 
-    def add(joint: str, values) -> None:
-        angles[:, JOINT_INDEX[joint]] += values
 
-    activity = timeline.speaking(t)
-    energy = speaker.gesture_size * emotion.motion_energy
-    dominance = {side: 1.0 if side == speaker.dominant_hand else 0.6 for side in SIDES}
+def _add_posture(angles: np.ndarray, activity: np.ndarray, dominance: dict, emotion: EmotionStyle) -> None:
+    """Rest posture blended to the speaking posture by ``activity`` (T,), plus the emotion's posture."""
     for side in SIDES:
         for part, rest in REST_POSTURE.items():
             rest = np.array(rest, float)
             shift = dominance[side] * activity[:, None] * (np.array(SPEAKING_POSTURE[part]) - rest)
-            add(side + part, mirror(rest + shift, side))
+            _add(angles, side + part, mirror(rest + shift, side))
     for joint, offset in emotion.posture.items():
-        add(joint, np.array(offset, float))
+        _add(angles, joint, np.array(offset, float))
 
+
+def _add_periodic(angles: np.ndarray, rng: np.random.Generator, t: np.ndarray, activity: np.ndarray,
+                  dominance: dict, speaker_id: int, speaker: SpeakerStyle, emotion: EmotionStyle) -> np.ndarray:
+    """Torso sway and arm oscillation into ``angles``; returns the root translation (T, 3) in cm."""
     style_rng = np.random.default_rng(speaker_id)  # the speaker's periodic signature, identical in all its files
     sway_phase = _quasi_periodic_phase(rng, t, speaker.sway_frequency * emotion.rate)
     for joint, axis, degrees in SWAY:
         angles[:, JOINT_INDEX[joint], axis] += degrees * _harmonics(sway_phase, style_rng.uniform(0, 2 * np.pi, 3))
-    translation = np.stack([1.5 * _harmonics(sway_phase, style_rng.uniform(0, 2 * np.pi, 3)),
-                            0.3 * np.sin(2 * sway_phase), 0.8 * _harmonics(sway_phase, style_rng.uniform(0, 2 * np.pi, 3))],
-                           axis=1)
+    side_to_side, front_back = (_harmonics(sway_phase, style_rng.uniform(0, 2 * np.pi, 3)) for _ in range(2))
+    translation = np.stack([1.5 * side_to_side, 0.3 * np.sin(2 * sway_phase), 0.8 * front_back], axis=1)
     arm_phase = _quasi_periodic_phase(rng, t, speaker.arm_frequency * emotion.rate)
-    arm_gain = energy * (0.25 + 0.75 * activity)
+    arm_gain = speaker.gesture_size * emotion.motion_energy * (0.25 + 0.75 * activity)
     for side in SIDES:
         for part, axis, degrees in ARM_OSCILLATION:
             wave = degrees * dominance[side] * arm_gain * _harmonics(arm_phase, style_rng.uniform(0, 2 * np.pi, 3))
             angles[:, JOINT_INDEX[side + part], axis] += wave * mirror(np.ones(3), side)[axis]
+    return translation
 
+
+def _add_gestures(angles: np.ndarray, t: np.ndarray, activity: np.ndarray, dominance: dict, timeline: Timeline,
+                  speaker: SpeakerStyle, emotion: EmotionStyle) -> None:
+    """Beat strokes, keyword gestures, emphasis nods and the fingers that follow them into ``angles``."""
+    energy = speaker.gesture_size * emotion.motion_energy
     curl = {side: 0.35 - 0.1 * activity for side in SIDES}
-    index_curl, thumb_curl = dict(curl), {side: np.full(frames, 0.3) for side in SIDES}
-    head = np.zeros((frames, 3))
+    index_curl, thumb_curl = dict(curl), {side: np.full(len(t), 0.3) for side in SIDES}
+    head = np.zeros((len(t), 3))
     for event in timeline.gestures:
         if event.kind == "beat":
             bump = event.strength * energy * stroke_bump(t, event.peak)
             for side in event.hands:
                 scale = dominance[side] * bump[:, None]
-                add(side + "ForeArm", mirror(scale * (0, 24, 0), side))
-                add(side + "Arm", mirror(scale * (0, 10, 0), side))
-                add(side + "Hand", mirror(scale * (0, 0, -15), side))
+                _add(angles, side + "ForeArm", mirror(scale * (0, 24, 0), side))
+                _add(angles, side + "Arm", mirror(scale * (0, 10, 0), side))
+                _add(angles, side + "Hand", mirror(scale * (0, 0, -15), side))
                 curl[side] = curl[side] + 0.15 * scale[:, 0]
             continue
         envelope = hold_envelope(t, event.start, event.end)
@@ -110,22 +113,34 @@ def synthesize_motion(rng: np.random.Generator, timeline: Timeline, speaker_id: 
         head += envelope[:, None] * mirror(np.array(head_offset, float), speaker.dominant_hand)
         for side in event.hands:
             for part, offset in offsets.items():
-                add(side + part, mirror(level * envelope[:, None] * np.array(offset, float), side))
+                _add(angles, side + part, mirror(level * envelope[:, None] * np.array(offset, float), side))
             if event.kind == "iconic":
                 trace = 2 * np.pi * ICONIC_TRACE_HZ * (t - event.start)
                 circle = np.stack([0 * t, 8 * np.cos(trace), 10 * np.sin(trace)], 1)
-                add(side + "Arm", mirror(level * envelope[:, None] * circle, side))
+                _add(angles, side + "Arm", mirror(level * envelope[:, None] * circle, side))
             for target, store in ((finger, curl), (index, index_curl), (thumb, thumb_curl)):
                 store[side] = store[side] * (1 - envelope) + target * envelope
-    add("Neck", head)
+    _add(angles, "Neck", head)
     emphasis = timeline.emphasis_curve(t) * speaker.expressiveness
     for joint, degrees in (("Neck", 5.0), ("Head", 3.0), ("Spine2", 1.5)):
         angles[:, JOINT_INDEX[joint], 0] += degrees * emphasis
     for side in SIDES:
         for part, values in finger_angles(np.clip(curl[side], 0, 1), np.clip(index_curl[side], 0, 1),
                                           thumb_curl[side]).items():
-            add(side + part, mirror(values, side))
+            _add(angles, side + part, mirror(values, side))
 
+
+def synthesize_motion(rng: np.random.Generator, timeline: Timeline, speaker_id: int, speaker: SpeakerStyle,
+                      emotion: EmotionStyle) -> np.ndarray:
+    """(F, 228) channel values, F = round(duration * 120)."""
+    frames = int(round(timeline.duration * FPS))
+    t = np.arange(frames) / FPS
+    angles = np.zeros((frames, NUM_JOINTS, 3))  # (x, y, z) degrees per joint
+    activity = timeline.speaking(t)
+    dominance = {side: 1.0 if side == speaker.dominant_hand else 0.6 for side in SIDES}
+    _add_posture(angles, activity, dominance, emotion)
+    translation = _add_periodic(angles, rng, t, activity, dominance, speaker_id, speaker, emotion)
+    _add_gestures(angles, t, activity, dominance, timeline, speaker, emotion)
     noise = signal.sosfiltfilt(signal.butter(2, 1.5, fs=FPS, output="sos"), rng.standard_normal(angles.shape), axis=0)
     angles += noise / noise.std() * _NOISE_DEGREES[None, :, None] * emotion.jitter
     motion = np.zeros((frames, NUM_CHANNELS))

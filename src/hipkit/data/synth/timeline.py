@@ -128,7 +128,8 @@ def make_timeline(rng: np.random.Generator, duration: float, speaker: SpeakerSty
             word_start, stressed_onset = t, t
             for i, (vowel, onset) in enumerate(zip(word.vowels, word.onsets)):
                 stressed = i == word.stress
-                length = np.clip(rng.lognormal(0.0, 0.15), 0.7, 1.4) / rate * (1.35 if stressed else 0.8 if word.stress < 0 else 1.0)
+                weight = 1.35 if stressed else 0.8 if word.stress < 0 else 1.0
+                length = np.clip(rng.lognormal(0.0, 0.15), 0.7, 1.4) * weight / rate
                 nucleus = t + length * _ONSET_FRACTION[onset]
                 accent = 0.0
                 if stressed and (word.gesture or rng.random() < 0.55):
