@@ -81,3 +81,14 @@ def test_bad_input_errors_name_the_problem(tmp_path, beat_template):
     with pytest.raises(ValueError, match="cannot hold BEAT-141 poses.*no joint"):
         write_pose_bvh(tmp_path / "out.bvh", np.zeros((2, 141)), small, fps=15)
     assert not (tmp_path / "out.bvh").exists()
+
+
+def test_beat_skeleton_output_keeps_beats_431_header_lines(tmp_path):
+    from hipkit.data.synth.rest_pose import beat_skeleton
+
+    pose = _pose(3, seed=6)
+    write_pose_bvh(tmp_path / "out.bvh", pose, beat_skeleton(), fps=15)
+    lines = (tmp_path / "out.bvh").read_text().splitlines()
+    assert len(lines) == 431 + 3 and lines[430].startswith("Frame Time:")
+    rows = np.array([line.split() for line in lines[431:]], dtype=float)
+    np.testing.assert_allclose(rows[:, BEAT141_CHANNELS], pose, atol=1e-6)  # what BEAT's own loaders slice
