@@ -1,9 +1,41 @@
-"""Base class of hipkit's systems (HIP and the baselines)."""
+"""Base class of hipkit's systems (HIP and the baselines): stages, freezing and the shared evaluation."""
+from __future__ import annotations
+
 import lightning as L
+from torch import nn
+
+from hipkit.components.fgd_autoencoder import FGDAutoencoder
+from hipkit.systems.evaluation import GestureEvaluation
+
+
+def check_data_dims(model: nn.Module, datamodule: L.LightningDataModule) -> None:
+    """Fail early, naming the setting, when a model's vocabulary or audio width does not fit the data."""
+    vocab, audio = getattr(datamodule, "vocab_size", None), getattr(datamodule, "audio_dim", None)
+    for name, module in model.named_modules():
+        where = name or type(model).__name__
+        if vocab is not None and getattr(module, "vocab_size", vocab) < vocab:
+            raise ValueError(f"{where}.vocab_size={module.vocab_size} is smaller than the corpus vocabulary "
+                             f"({vocab} words): raise vocab_size in the recipe")
+        if audio is not None and getattr(module, "audio_dim", audio) != audio:
+            raise ValueError(f"{where}.audio_dim={module.audio_dim} but the data's audio encoder gives {audio} "
+                             "features per frame: set audio_dim to match")
 
 
 class System(L.LightningModule):
-    """A full speech-to-motion model assembled from components; trained by ``hipkit fit``."""
+    """A full speech-to-motion model assembled from components; trained by ``hipkit fit``.
+
+    Args:
+        fgd: the FGD feature extractor (a stage trained on the training windows); None = no FGD.
+        metrics_mode: ``official`` reproduces the official evaluation code and its quirks; ``corrected`` fixes them.
+
+    Subclasses' ``validation_step``/``test_step`` return ``{"pose": (B, T, 141), "face": (B, T, F)}`` (normalised);
+    the base scores them with ``GestureEvaluation`` and logs ``val/<metric>`` and ``test/<metric>``.
+    """
+
+    def __init__(self, fgd: FGDAutoencoder | None = None, metrics_mode: str = "official") -> None:
+        super().__init__()
+        self.fgd, self.metrics_mode = fgd, metrics_mode
+        self.evaluations: nn.ModuleDict | None = None
 
     def stages(self) -> dict[str, L.LightningModule]:
         """Components trained before the system, by the name of their constructor argument (e.g. ``pd``, ``face``).
@@ -11,7 +43,7 @@ class System(L.LightningModule):
         ``hipkit fit`` trains each one alone (or loads it from the stage cache) before fitting the system, then
         calls ``freeze_stages``.
         """
-        return {}
+        return {"fgd": self.fgd} if self.fgd is not None else {}
 
     def freeze_stages(self) -> None:
         """Freeze every pre-trained stage: no gradients, kept in eval mode."""
@@ -25,3 +57,39 @@ class System(L.LightningModule):
             if not any(p.requires_grad for p in module.parameters()):
                 module.eval()
         return self
+
+    def setup(self, stage: str) -> None:
+        datamodule = self.trainer.datamodule if self._trainer is not None else None
+        if datamodule is None or not hasattr(datamodule, "stats"):
+            return
+        check_data_dims(self, datamodule)
+        stats, names = datamodule.stats, datamodule.face_names
+        self.evaluations = nn.ModuleDict({
+            "val": GestureEvaluation(stats, names, self.fgd, beat_align=False, mode=self.metrics_mode),
+            "test": GestureEvaluation(stats, names, self.fgd, beat_align=True, mode=self.metrics_mode),
+        })
+
+    def _score(self, loop: str, outputs: dict, batch: dict) -> None:
+        if self.evaluations is not None and isinstance(outputs, dict) and "pose" in outputs:
+            self.evaluations[loop].update(outputs, batch)
+
+    def on_validation_batch_end(self, outputs, batch, batch_idx, dataloader_idx=0) -> None:
+        self._score("val", outputs, batch)
+
+    def on_test_batch_end(self, outputs, batch, batch_idx, dataloader_idx=0) -> None:
+        self._score("test", outputs, batch)
+
+    def _log_evaluation(self, loop: str) -> None:
+        if self.evaluations is None or self.trainer.sanity_checking:
+            if self.evaluations is not None:
+                self.evaluations[loop].reset()
+            return
+        values = self.evaluations[loop].compute()
+        self.log_dict({f"{loop}/{name}": value for name, value in values.items()}, sync_dist=False)
+        self.evaluations[loop].reset()
+
+    def on_validation_epoch_end(self) -> None:
+        self._log_evaluation("val")
+
+    def on_test_epoch_end(self) -> None:
+        self._log_evaluation("test")

@@ -1,0 +1,69 @@
+"""The evaluation every system shares: BEAT v1's gesture metrics (Table 1) and HIP's face metrics (Table 3).
+
+``GestureEvaluation.update(out, batch)`` takes a system's output ``{"pose": (B, T, 141), "face": (B, T, F)}``
+(normalised, as the models predict) and the DataModule batch, and feeds each metric the representation its
+official definition uses:
+
+| metric | input |
+|---|---|
+| FGD | normalised poses, 34/10 windows, encoded by the FGD autoencoder (skipped without one) |
+| SRGR | de-normalised degrees + the batch's semantic scores |
+| Diversity | BEAT v1 L1div of de-normalised degrees |
+| BeatAlign | de-normalised degrees + the waveform (normalised in ``official`` mode, as the official test); test only: it needs clips longer than its 10 s start |
+| LAD, FAD | blendshapes in file units (de-normalised), lip channels selected by name |
+"""
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from hipkit.data.normalization import NormStats
+from hipkit.metrics import FAD, FGD, LAD, SRGR, BeatAlign, L1Diversity
+
+
+class GestureEvaluation(nn.Module):
+    """The metrics of one loop (validation or test); ``compute()`` -> {name: value} of the metrics that got data."""
+
+    def __init__(self, stats: NormStats, face_names: list[str], fgd_encoder: nn.Module | None = None,
+                 beat_align: bool = True, mode: str = "official") -> None:
+        super().__init__()
+        self.stats, self.mode = stats, mode
+        metrics: dict[str, nn.Module] = {"SRGR": SRGR(mode=mode), "Diversity": L1Diversity(mode=mode),
+                                         "LAD": LAD(face_names), "FAD": FAD()}
+        if fgd_encoder is not None:
+            metrics["FGD"] = FGD(fgd_encoder, mode=mode)
+        if beat_align:
+            metrics["BeatAlign"] = BeatAlign(mode=mode)
+        self.metrics = nn.ModuleDict(metrics)
+        self.updated: set[str] = set()
+
+    def _update(self, name: str, *args: torch.Tensor) -> None:
+        if name in self.metrics:
+            self.metrics[name].update(*args)
+            self.updated.add(name)
+
+    @torch.no_grad()
+    def update(self, out: dict[str, torch.Tensor], batch: dict[str, torch.Tensor]) -> None:
+        pred, real = out["pose"].float(), batch["pose"].float()
+        self._update("FGD", pred, real)
+        pred_deg, real_deg = self.stats.denormalize_pose(pred), self.stats.denormalize_pose(real)
+        self._update("SRGR", pred_deg, real_deg, batch["semantic"])
+        self._update("Diversity", pred_deg)
+        if "BeatAlign" in self.metrics:
+            audio = batch["audio"].float()
+            if self.mode == "official":
+                audio = (audio - self.stats.audio_mean) / self.stats.audio_std
+            self._update("BeatAlign", pred_deg, audio)
+        if "face" in out:
+            face_pred = self.stats.denormalize_face(out["face"].float())
+            face_real = self.stats.denormalize_face(batch["face"].float())
+            self._update("LAD", face_pred, face_real)
+            self._update("FAD", face_pred, face_real)
+
+    def compute(self) -> dict[str, float]:
+        return {name: float(self.metrics[name].compute()) for name in self.metrics if name in self.updated}
+
+    def reset(self) -> None:
+        for metric in self.metrics.values():
+            metric.reset()
+        self.updated.clear()
