@@ -1,6 +1,7 @@
 """The embedded corpus: BEAT v1 layout and formats, split coverage, and the structure the models rely on."""
 from __future__ import annotations
 
+import functools
 import json
 import re
 from pathlib import Path
@@ -14,7 +15,7 @@ from hipkit.data.bvh import read_bvh
 from hipkit.data.skeleton import JOINT_INDEX, JOINTS, ROTATION_COLUMN
 from hipkit.data.synth import DEFAULT_MINUTES, MANIFEST, synthesize
 from hipkit.data.synth import motion as synth_motion
-from hipkit.data.synth import styles, takes, timeline
+from hipkit.data.synth import speech, styles, takes, timeline
 
 TINY = 0.3  # minutes: 3 takes per speaker, 4 s each
 NAMES = {2: "scott", 4: "lawrence", 6: "carla", 8: "catherine"}
@@ -55,6 +56,12 @@ def read_words(path: Path) -> tuple[str, list[tuple[float, float, str]]]:
     tier = re.search(r'class = "IntervalTier" \n\s+name = "(.*)"', text).group(1)
     intervals = re.findall(r'xmin = ([\d.]+) \n\s+xmax = ([\d.]+) \n\s+text = "(.*)"', text)
     return tier, [(float(a), float(b), word) for a, b, word in intervals]
+
+
+@functools.lru_cache(maxsize=None)
+def world_positions(bvh: Path) -> np.ndarray:
+    """(F, 75, 3) joint positions by pybvh's forward kinematics (an implementation independent of hipkit's)."""
+    return pybvh.read_bvh_file(bvh, world_up="+y").joint_positions()
 
 
 def face_weights(base: Path) -> tuple[list[str], np.ndarray, np.ndarray]:
@@ -116,7 +123,7 @@ def test_bvh_is_beat_format(corpus):
     assert motion.header_lines == 431 and motion.frame_time == pytest.approx(1 / 120)
     assert motion.motion.shape == (4 * 120, 228) and np.allclose(motion.motion[0, :3], 0)
     assert np.abs(np.diff(motion.motion[:, 3:], axis=0)).max() < 5.0  # smooth at 120 fps: < 5 deg per frame
-    positions = pybvh.read_bvh_file(base.with_suffix(".bvh"), world_up="+y").joint_positions()  # independent FK
+    positions = world_positions(base.with_suffix(".bvh"))
     x, y = ({name: positions[0, i, axis] for i, name in enumerate(JOINTS)} for axis in (0, 1))
     assert y["RightToeBase"] < y["RightLeg"] < y["RightHand"] < y["Hips"] < y["RightArm"] < y["Head"]
     assert x["RightHand"] < 0 < x["LeftHand"]  # faces +Z, right side at -X
@@ -172,8 +179,7 @@ def test_wrist_speed_peaks_at_stressed_syllable_onsets(corpus):
     hits, chance = [], []
     for base in stems(corpus):
         speaker = styles.SPEAKER_STYLES[int(base.name.split("_")[0])]
-        bvh = pybvh.read_bvh_file(base.with_suffix(".bvh"), world_up="+y")
-        wrist = bvh.joint_positions()[:, JOINTS.index(f"{speaker.dominant_hand}Hand")]
+        wrist = world_positions(base.with_suffix(".bvh"))[:, JOINTS.index(f"{speaker.dominant_hand}Hand")]
         speed = np.linalg.norm(np.gradient(wrist, axis=0), axis=1) * 120
         onsets = [float(l.split("\t")[1]) + 0.2 for l in base.with_suffix(".txt").read_text().splitlines()
                   if l.startswith("01_beat") and float(l.split("\t")[1]) > 0]
@@ -183,6 +189,33 @@ def test_wrist_speed_peaks_at_stressed_syllable_onsets(corpus):
                 (hits if centre in onsets else chance).append(abs(np.argmax(speed[i - 30:i + 31]) - 30) <= 6)
     assert len(hits) >= 5
     assert np.mean(hits) > 0.6 and np.mean(hits) > np.mean(chance) + 0.3
+
+
+def test_dominant_hand_moves_more(corpus):
+    """Carla gestures with the left hand, the other three speakers with the right."""
+    for speaker in NAMES:
+        path = {"Right": 0.0, "Left": 0.0}
+        for base in (b for b in stems(corpus) if b.parent.name == str(speaker)):
+            positions = world_positions(base.with_suffix(".bvh"))
+            for side in path:
+                path[side] += np.linalg.norm(np.diff(positions[:, JOINTS.index(f"{side}Hand")], axis=0), axis=1).sum()
+        dominant = max(path, key=path.get)
+        assert dominant == ("Left" if speaker == 6 else "Right") and path[dominant] > 1.25 * min(path.values())
+
+
+def test_emotion_modulates_pitch_and_energy():
+    """Same speaker and words: happiness is higher (about +4 semitones) and louder than sadness."""
+    import librosa
+
+    speaker = styles.SPEAKER_STYLES[2]
+    line = timeline.make_timeline(np.random.default_rng(0), 6.0, speaker, styles.EMOTION_STYLES[0], False)
+    measured = {}
+    for emotion in (1, 3):
+        audio = speech.synthesize_speech(np.random.default_rng(1), line, speaker, styles.EMOTION_STYLES[emotion])
+        f0, voiced, _ = librosa.pyin(audio, fmin=60, fmax=400, sr=speech.SAMPLE_RATE, frame_length=1024)
+        measured[emotion] = (np.nanmedian(f0[voiced]), np.sqrt(np.mean(audio**2)))
+    semitones = 12 * np.log2(measured[1][0] / measured[3][0])
+    assert 2.5 < semitones < 6.0 and measured[1][1] > 1.3 * measured[3][1]
 
 
 def test_brow_raises_go_with_head_nods(corpus):
