@@ -70,6 +70,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2)
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
+    torch.manual_seed(0)
     rng = np.random.default_rng(0)
     frames = args.seconds * FPS
     pose_p = [rng.normal(scale=3, size=(frames, 141)) for _ in range(args.files)]
@@ -106,7 +107,7 @@ def main() -> None:
         line = f"{name:12s} wall {seconds:7.2f} s  cpu {cpu:7.2f} s  value {value:.6g}"
         if name in references:
             ref_seconds, ref_value = references[name]
-            line += f"   numpy-loop reference {ref_seconds:.2f} s (x{ref_seconds / seconds:.1f}), same value: {np.isclose(value, ref_value)}"
+            line += f"   numpy-loop reference {ref_seconds:.2f} s (speed-up x{ref_seconds / seconds:.1f}), same value: {np.isclose(value, ref_value)}"
         print(line)
     print(f"{'total':12s} wall {sum(r[0] for r in rows.values()):7.2f} s  cpu {sum(r[1] for r in rows.values()):7.2f} s")
     print(f"Fréchet distance 300-d, 5568 rows: corrected {fd_ours[0]:.3f} s vs np.cov + scipy sqrtm {fd_ref[0]:.3f} s")
