@@ -28,10 +28,12 @@ def list_plugins() -> None:
 # name -> (help, "module:function" or {subcommand: "module:function"}); imported only when run.
 FUNCTION_COMMANDS: dict[str, tuple[str, str | dict[str, str]]] = {
     "data": ("data synth: write the embedded BEAT-format corpus; data prepare: build the preprocessing cache",
-             {"synth": "hipkit.data.synth:synthesize", "prepare": "hipkit.data.datamodule:prepare"}),
+             {"synth": "hipkit.data.synth:synthesize", "prepare": "hipkit.data.prepare:prepare"}),
     "list": ("list registered components by kind", "hipkit.cli:list_plugins"),
     "ablate": ("train the variants of an ablation plan, write its results table", "hipkit.ablation.runner:ablate"),
     "evaluate": ("score a folder of generated motion against ground truth", "hipkit.evaluate:evaluate"),
+    "analyze": ("periodicity pictures of a motion file: Fig. 2 (Fourier bases) and Fig. 7 (PD phase manifold)",
+                "hipkit.analyze:analyze"),
 }
 
 
