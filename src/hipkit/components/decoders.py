@@ -26,7 +26,8 @@ class PoseDecoder(Component):
 
     def forward(self, features: torch.Tensor, condition: torch.Tensor | None = None) -> torch.Tensor:
         if features.shape[-1] != self.in_dim:
-            raise ValueError(f"{type(self).__name__} expects features (B, T, {self.in_dim}), got {tuple(features.shape)}")
+            raise ValueError(f"{type(self).__name__} expects features (B, T, {self.in_dim}), "
+                             f"got {tuple(features.shape)}")
         if self.condition_dim:
             if condition is None or condition.shape[-1] != self.condition_dim:
                 raise ValueError(f"{type(self).__name__} needs a condition (B, T, {self.condition_dim})")

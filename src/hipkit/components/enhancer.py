@@ -31,7 +31,7 @@ from hipkit.data.skeleton import POSE_DIM
 
 
 class BlendedLinear(nn.Module):
-    """E expert linear layers blended by per-sample weights: x (M, in), w (M, E) -> (sum_e w_e W_e) x + sum_e w_e b_e."""
+    """E expert linear layers blended per sample: x (M, in), w (M, E) -> (sum_e w_e W_e) x + sum_e w_e b_e (M, out)."""
 
     def __init__(self, experts: int, in_dim: int, out_dim: int) -> None:
         super().__init__()

@@ -6,7 +6,8 @@ Window x (M, W, 141) -> encoder E_d -> latent y (M, N, W) -> periodic branch (FF
 Choices and fidelity notes (see shared/reference/deepphase_and_moe.md §1 and §3):
 
 - Amplitude: eq. 2 writes A = sqrt(2/T * sum P); with P = |Q|^2 that is sqrt(T/2) too large. The default
-  ``amplitude="deepphase"`` uses A = 2 sqrt(sum_{j>=1} |Q_j|^2) / W (exact for a pure tone); ``"paper_literal"`` keeps eq. 2.
+  ``amplitude="deepphase"`` uses A = 2 sqrt(sum_{j>=1} |Q_j|^2) / W (exact for a pure tone); ``"paper_literal"``
+  keeps eq. 2.
 - F is the power-weighted mean of the bin frequencies j * fps / W (Hz), both sums over j = 1..K (eq. 2's j = 1..T is a
   typo); B = Re(Q_0) / W. A, F, B, S are one scalar per channel and window, shape (M, N) (not R^K as eq. 2 says).
 - S = atan2(s_y, s_x) / 2pi in cycles, (-0.5, 0.5] (eq. 3 gives radians but eq. 4 multiplies by 2pi again); one
@@ -21,12 +22,13 @@ Choices and fidelity notes (see shared/reference/deepphase_and_moe.md §1 and §
   141-d pose (what eqs. 5-6 reconstruct). No input normalisation (as DeepPhase).
 - Loss (eq. 6): mean L1 + velocity_weight * mean L1 of first differences (unit dt = one frame); lambda_u is not
   given in the paper (default 1.0).
-- Windows: odd W (default 33, the longest odd window inside a 34-frame clip; 2.2 s at 15 fps) centred on a pivot frame, indices clamped to the clip (edge frames
-  repeated, DeepPhase's rule). ``sequence_parameters`` gives per-frame parameters with one window centred on every
-  frame (stride 1, DeepPhase) or, cheaper, from the one window centred on the clip's middle frame (``mode="clip"``,
-  phase carried along the clip); ``phase_parameters`` gives that middle window's parameters. Training draws one random
-  pivot per clip and step; validation uses the middle frame. Clips are the 34-frame training windows, so windows
-  near a clip end repeat its edge frames where DeepPhase would see the neighbouring frames of the whole take.
+- Windows: odd W (default 33, the longest odd window inside a 34-frame clip; 2.2 s at 15 fps) centred on a pivot
+  frame, indices clamped to the clip (edge frames repeated, DeepPhase's rule). ``sequence_parameters`` gives
+  per-frame parameters either with one window centred on every frame (``mode="sliding"``, stride 1, DeepPhase) or,
+  cheaper, from the one window centred on the clip's middle frame with its phase carried along the clip
+  (``mode="clip"``); ``phase_parameters`` gives that middle window's parameters. Training draws one random pivot per
+  clip and step; validation uses the middle frame. Clips are the 34-frame training windows, so windows near a clip
+  end repeat its edge frames where DeepPhase would see the neighbouring frames of the whole take.
 """
 from __future__ import annotations
 
@@ -211,9 +213,11 @@ class PeriodicityDisentanglement(Component):
         params = self.parameters_of(self.encode(windows))
         return PhaseParameters(*(p.reshape(b, t, -1) for p in params))
 
-    def manifold(self, x: torch.Tensor | dict[str, torch.Tensor]) -> torch.Tensor:
+    def manifold(
+        self, x: torch.Tensor | dict[str, torch.Tensor], mode: Literal["sliding", "clip"] = "sliding"
+    ) -> torch.Tensor:
         """Per-frame phase manifold (B, T, 2N) of a sequence or batch (see ``PhaseParameters.manifold``)."""
-        return self.sequence_parameters(x).manifold()
+        return self.sequence_parameters(x, mode).manifold()
 
     def loss(self, target: torch.Tensor, reconstruction: torch.Tensor) -> torch.Tensor:
         """Eq. 6: L1 + velocity_weight * L1 of the first differences (means over all elements)."""

@@ -108,7 +108,8 @@ class HIP(System):
         try:
             stage.load_state_dict(state)
         except RuntimeError as error:
-            raise ValueError(f"{checkpoint}: weights do not fit the configured {type(stage).__name__}: {error}") from error
+            raise ValueError(f"{checkpoint}: weights do not fit the configured {type(stage).__name__}: "
+                             f"{error}") from error
 
     def forward(self, batch: Batch) -> dict:
         """-> {"pose": (B, T, 141)} plus "face" (B, T, F) with a face generator, "phase" with an enhancer."""
