@@ -65,3 +65,18 @@ def test_variant_overrides_name_hip_arguments(path):
     override = yaml.safe_load(path.read_text())
     assert set(override) == {"model"} and set(override["model"]) == {"init_args"}
     _check_init_args(HIP, override["model"]["init_args"], path.name)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["table1", "table3", "table4", "table5"])
+def test_plan_variants_parse_against_the_recipes(name, tmp_path):
+    """Every variant dry-parses (``hipkit fit --print_config``); skipped until the plan's recipes exist."""
+    from hipkit.ablation.runner import check_variants
+
+    plan = load_plan(ROOT / "ablations" / f"{name}.yaml", check_files=False)
+    missing = sorted({str(p.relative_to(ROOT)) for v in plan.variants for p in (*plan.base, *v.configs)
+                      if not p.is_file()})
+    if missing:
+        pytest.skip(f"{name}: recipes not written yet: {', '.join(missing)}")
+    configs = check_variants(plan, list(plan.variants), tmp_path / "runs")
+    assert set(configs) == set(plan.variant_names)
