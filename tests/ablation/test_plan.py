@@ -56,8 +56,10 @@ def test_variant_fit_args_in_override_order(tmp_path):
 
 
 @pytest.mark.parametrize("old, new, message", [
-    ("    paper: {FGD: 10}", "    sett: {x: 1}", "variants[0]: unknown field(s) sett; allowed: configs, labels, name, paper, set"),
-    ("    paper: {FGD: 10}", "    paper: {BLEU: 10}", "variant 'a'.paper: unknown metric 'BLEU'; the plan's metrics: FGD, SRGR"),
+    ("    paper: {FGD: 10}", "    sett: {x: 1}",
+     "variants[0]: unknown field(s) sett; allowed: configs, labels, name, paper, set"),
+    ("    paper: {FGD: 10}", "    paper: {BLEU: 10}",
+     "variant 'a'.paper: unknown metric 'BLEU'; the plan's metrics: FGD, SRGR"),
     ("    paper: {FGD: 10}", "    paper: {FGD: high}", "variant 'a'.paper.FGD: expected a number, got 'high'"),
     ("reference: b", "reference: c", "reference: 'c' is not a variant; variants: a, b"),
     ("  - name: b", "  - name: a", "variants: duplicate variant name(s) a"),

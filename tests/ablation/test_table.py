@@ -40,7 +40,8 @@ def finish(run_dir: Path, **metrics: float) -> Path:
 def test_values_means_and_deltas(plan, tmp_path):
     runs = tmp_path / "runs"
     dirs = {"ref": [finish(runs / "ref" / f"seed{k}", fgd=100.0 + 2 * k, srgr=0.25) for k in range(2)],
-            "face": [finish(runs / "face" / "seed0", fgd=90.0, srgr=0.3), finish(runs / "face" / "seed1", fgd=96.0, srgr=0.2)],
+            "face": [finish(runs / "face" / "seed0", fgd=90.0, srgr=0.3),
+                     finish(runs / "face" / "seed1", fgd=96.0, srgr=0.2)],
             "broken": [runs / "broken" / "seed0", runs / "broken" / "seed1"],
             "later": [finish(runs / "later" / "seed0", fgd=80.0, srgr=0.5, extra=1.0), runs / "later" / "seed1"]}
     rows = {row.variant: row for row in collect(plan, dirs, failures={"broken": 3})}
@@ -52,7 +53,8 @@ def test_values_means_and_deltas(plan, tmp_path):
     assert math.isclose(face["FGD"].paper_delta, 97.2 - 119.3)
     assert math.isclose(face["SRGR"].delta, 0.0, abs_tol=1e-12) and face["SRGR"].paper_delta is None
     assert rows["later"].cells["FGD"].delta == 80.0 - 101.0 and rows["later"].cells["FGD"].std is None
-    assert [rows[n].status for n in ("ref", "face", "broken", "later")] == ["ok", "ok", "failed (exit 3)", "partial 1/2"]
+    statuses = [rows[n].status for n in ("ref", "face", "broken", "later")]
+    assert statuses == ["ok", "ok", "failed (exit 3)", "partial 1/2"]
     assert rows["broken"].cells["FGD"].mean is None and rows["broken"].cells["FGD"].delta is None
 
     text = markdown(plan, list(rows.values()))

@@ -108,7 +108,8 @@ def markdown(plan: Plan, rows: list[Row]) -> str:
     """The table as GitHub markdown, with a title line; the reference row has no deltas."""
     header = ["Variant", *plan.label_names]
     for metric in plan.metrics:
-        header += [f"{metric.name} {metric.arrow}", f"{metric.name} paper", f"Δ {metric.name}", f"Δ {metric.name} paper"]
+        name = metric.name
+        header += [f"{name} {metric.arrow}", f"{name} paper", f"Δ {name}", f"Δ {name} paper"]
     header.append("Status")
     lines = [f"## {plan.title}", "", f"Δ = value − value of `{plan.reference}`.", "",
              "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
