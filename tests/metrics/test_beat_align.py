@@ -101,6 +101,11 @@ def test_metric_averages_files_unweighted_and_merges(fixed_onsets):
     b.update(torch.from_numpy(long)[None], torch.zeros(1, 40 * SR))
     a.merge_state(b)
     assert a.compute().item() == pytest.approx((1.0 + shifted) / 2)
+    weighted = BeatAlign(frame_weighted=True)
+    weighted.update(torch.from_numpy(short)[None], torch.zeros(1, 14 * SR))
+    weighted.update(torch.from_numpy(long)[None], torch.zeros(1, 40 * SR))
+    scored = (14 * 15 - 1 - 150, 40 * 15 - 1 - 150)  # speed frames from 10 s to the end
+    assert weighted.compute().item() == pytest.approx((scored[0] + shifted * scored[1]) / sum(scored))
 
 
 @pytest.mark.filterwarnings("ignore:.*was called before the ``update``.*")

@@ -56,7 +56,8 @@ def beat_align_score(
 
 
 class BeatAlign(Metric):
-    """BeatAlign averaged over files (unweighted, as the official code; quirk Q8).
+    """BeatAlign averaged over files: unweighted as the official code, or ``frame_weighted`` by the number of
+    scored motion frames (quirk Q8).
 
     ``update(pose, audio)``: pose (B, T, 141) de-normalised degrees at ``fps``; audio (B, S) waveform at ``sr``,
     aligned to the poses; each batch row is one whole file (test batches are B = 1). Onsets are computed on the
@@ -78,17 +79,19 @@ class BeatAlign(Metric):
         t_end: int = 500,
         mode: str = "official",
         groups: list[tuple[int, int]] | None = None,
+        frame_weighted: bool = False,
         **kwargs,
     ) -> None:
         super().__init__(**kwargs)
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        self.frame_weighted = frame_weighted
         self.settings = dict(
             fps=fps, sr=sr, sigma=sigma, order=order, t_start=t_start, t_end=t_end, mode=mode,
             groups=tuple(tuple(g) for g in groups) if groups else None,
         )
         self.add_state("score_sum", torch.zeros((), dtype=torch.float64), dist_reduce_fx="sum")
-        self.add_state("files", torch.zeros((), dtype=torch.float64), dist_reduce_fx="sum")
+        self.add_state("weight", torch.zeros((), dtype=torch.float64), dist_reduce_fx="sum")
 
     def update(self, pose: torch.Tensor, audio: torch.Tensor) -> None:
         if pose.ndim != 3 or audio.ndim != 2 or pose.shape[0] != audio.shape[0]:
@@ -98,10 +101,12 @@ class BeatAlign(Metric):
         for seq, wave in zip(pose.detach().cpu().numpy(), audio.detach().cpu().numpy()):
             score = beat_align_score(seq, wave, **self.settings)
             if score is not None:
-                self.score_sum += score
-                self.files += 1
+                fps, t_start, t_end = self.settings["fps"], self.settings["t_start"], self.settings["t_end"]
+                weight = min(len(seq) - 1, int(t_end * fps)) - int(t_start * fps) if self.frame_weighted else 1
+                self.score_sum += score * weight
+                self.weight += weight
 
     def compute(self) -> torch.Tensor:
-        if self.files == 0:
+        if self.weight == 0:
             raise ValueError("BeatAlign.compute: no file with audio onsets was scored")
-        return self.score_sum / self.files
+        return self.score_sum / self.weight
