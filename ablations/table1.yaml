@@ -5,7 +5,7 @@ title: "Table 1: baselines and HIP on BEAT"
 metrics:
   - {name: FGD, key: test/FGD, better: lower}
   - {name: SRGR, key: test/SRGR, better: higher}
-  - {name: Diversity, key: test/L1Diversity, better: higher}
+  - {name: Diversity, key: test/Diversity, better: higher}
   - {name: BeatAlign, key: test/BeatAlign, better: higher}
 reference: camn
 variants:
