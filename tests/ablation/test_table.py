@@ -86,8 +86,10 @@ def test_written_files_round_trip(plan, tmp_path):
                                                   "delta": -9.5, "paper_delta": pytest.approx(97.2 - 119.3)}
 
 
-def test_missing_metric_names_the_file_and_its_keys(plan, tmp_path):
-    run = finish(tmp_path / "ref", fgd=1.0)
-    dirs = {"ref": [run], "face": [], "broken": [], "later": []}
-    with pytest.raises(KeyError, match=r"test_metrics.json has no 'test/srgr' \(metric SRGR .*it has: test/fgd"):
-        collect(plan, dirs, failures={})
+def test_a_metric_the_run_did_not_log_is_reported_not_fatal(plan, tmp_path):
+    dirs = {"ref": [finish(tmp_path / "ref", fgd=1.0)], "face": [finish(tmp_path / "face", fgd=3.0, srgr=0.5)],
+            "broken": [], "later": []}
+    ref, face, *_ = collect(plan, dirs, failures={})
+    assert ref.status == "missing test/srgr" and ref.cells["SRGR"].values == [] and ref.cells["FGD"].mean == 1.0
+    assert face.status == "ok" and face.cells["FGD"].delta == 2.0 and face.cells["SRGR"].delta is None
+    assert "| ref | × | 1 | 119.3 |  |  |  | 0.2 |  |  | missing test/srgr |" in markdown(plan, [ref, face])

@@ -39,7 +39,7 @@ class Cell:
 @dataclass
 class Row:
     variant: str
-    status: str  # "ok", "not run", "failed (exit N)", "partial k/K"
+    status: str  # "ok", "not run", "failed (exit N)", "partial k/K", "missing test/x" (a finished run lacks it)
     labels: dict
     cells: dict[str, Cell] = field(default_factory=dict)
 
@@ -59,21 +59,19 @@ def collect(plan: Plan, run_dirs: dict[str, list[Path]], failures: dict[str, int
     """Rows of every variant of the plan.
 
     ``run_dirs``: variant -> its run folders (one per seed); ``failures``: variant -> exit code of a failed run.
-    A metric missing from a finished run's ``test_metrics.json`` fails with the keys it has.
+    A metric that a finished run did not log leaves the cell empty and the status ``missing <key>``.
     """
     rows = []
     for variant in plan.variants:
-        finished = [(d, m) for d in run_dirs[variant.name] if (m := read_metrics(d)) is not None]
-        cells = {}
-        for metric in plan.metrics:
-            for folder, metrics in finished:
-                if metric.key not in metrics:
-                    raise KeyError(f"{folder / METRICS_FILE} has no {metric.key!r} (metric {metric.name} of "
-                                   f"{plan.path}); it has: {', '.join(sorted(metrics))}")
-            cells[metric.name] = Cell([float(m[metric.key]) for _, m in finished], variant.paper.get(metric.name))
+        finished = [m for d in run_dirs[variant.name] if (m := read_metrics(d)) is not None]
+        cells = {metric.name: Cell([float(m[metric.key]) for m in finished if metric.key in m],
+                                   variant.paper.get(metric.name)) for metric in plan.metrics}
+        missing = [metric.key for metric in plan.metrics if any(metric.key not in m for m in finished)]
         total = len(run_dirs[variant.name])
         if variant.name in failures:
             status = f"failed (exit {failures[variant.name]})"
+        elif missing:
+            status = f"missing {', '.join(missing)}"
         elif len(finished) == total:
             status = "ok"
         else:
