@@ -47,7 +47,7 @@ class FaceGenerator(Component):
         speakers: int = 30,
         emotions: int = 8,
         fusion_dim: int = 128,
-        hidden: int = 128,
+        hidden: int = 64,
         tcn_layers: int = 3,
         dropout: float = 0.1,
         mse_weight: float = 1.0,

@@ -31,7 +31,7 @@ class FusionNet(Component):
         word_dim: int = 300,
         speakers: int = 30,
         emotions: int = 8,
-        hidden: int = 256,
+        hidden: int = 128,
         out_dim: int = 128,
     ) -> None:
         super().__init__()
