@@ -30,11 +30,16 @@ FUNCTION_COMMANDS: dict[str, tuple[str, str | dict[str, str]]] = {
     "data": ("data synth: write the embedded BEAT-format corpus; data prepare: build the preprocessing cache",
              {"synth": "hipkit.data.synth:synthesize", "prepare": "hipkit.data.prepare:prepare"}),
     "list": ("list registered components by kind", "hipkit.cli:list_plugins"),
-    "ablate": ("train the variants of an ablation plan, write its results table", "hipkit.ablation.runner:ablate"),
+    "ablate": ("train the variants of an ablation plan (hipkit ablate PLAN.yaml), write its results table",
+               "hipkit.ablation.runner:ablate"),
     "evaluate": ("score a folder of generated motion against ground truth", "hipkit.evaluate:evaluate"),
     "analyze": ("periodicity pictures of a motion file: Fig. 2 (Fourier bases) and Fig. 7 (PD phase manifold)",
                 "hipkit.analyze:analyze"),
 }
+
+
+# Commands whose required arguments are positional (``hipkit ablate ablations/table5.yaml``).
+POSITIONAL = {"ablate"}
 
 
 def _load(target: str) -> Callable:
@@ -68,7 +73,10 @@ def main(argv: list[str] | None = None) -> None:
 
     target = FUNCTION_COMMANDS[command][1]
     function = {k: _load(v) for k, v in target.items()} if isinstance(target, dict) else _load(target)
-    result = auto_cli({command: function}, args=argv, as_positional=False)
+    try:
+        result = auto_cli({command: function}, args=argv, as_positional=command in POSITIONAL)
+    except (ValueError, FileNotFoundError, FileExistsError) as error:
+        sys.exit(f"hipkit {command}: {error}")
     if isinstance(result, dict):
         import json
 

@@ -1,4 +1,4 @@
-"""``hipkit ablate --plan PLAN.yaml``: train every variant of a plan, one ``hipkit fit`` subprocess each, then
+"""``hipkit ablate PLAN.yaml``: train every variant of a plan, one ``hipkit fit`` subprocess each, then
 write and print the results table.
 
 - Every selected variant is first checked by a dry parse (``hipkit.ablation.dry_parse``); if any fails, all
