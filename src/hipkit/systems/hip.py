@@ -14,8 +14,8 @@ The pretrained stages (face generator, PD) are frozen: ``requires_grad`` False a
 system is put in train mode; their weights come from ``face_checkpoint`` / ``pd_checkpoint`` or ``load_stage``.
 The PD's per-frame targets (``PeriodicityDisentanglement.sequence_parameters``): ``pd_targets="clip"`` (default) uses
 the one window centred on the clip and carries its phase along the clip, ``"sliding"`` one window per frame (DeepPhase's
-per-frame labels, ~T times the PD cost: ~5 s per 256 x 34 batch on 2 CPU cores with the default PD). The paper does not
-say which. ``test_step`` (whole files, B = 1) always uses "sliding", since one window cannot describe a whole take.
+per-frame labels, T times the PD cost: a default-size training step at batch 256 x 34 on 2 CPU cores took 2.5 s
+instead of 0.9 s, tests/systems/hip_step_benchmark.py). The paper does not say which. ``test_step`` (whole files, B = 1) always uses "sliding", since one window cannot describe a whole take.
 """
 from __future__ import annotations
 
