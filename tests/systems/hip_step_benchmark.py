@@ -3,8 +3,13 @@
 Run: ``python tests/systems/hip_step_benchmark.py [audio_dim=64] [repeats=7]``. Steps are interleaved (LSTM, HIP, ...)
 and min / median wall times reported, so that load from other processes on shared cores affects both alike.
 """
-import statistics, sys, time, warnings
+import statistics
+import sys
+import time
+import warnings
+
 import torch
+
 warnings.filterwarnings("ignore")
 torch.set_num_threads(2)
 from hipkit.components.periodicity import PeriodicityDisentanglement
@@ -18,8 +23,8 @@ B, T, DA, V = 256, 34, int(sys.argv[1]) if len(sys.argv) > 1 else 64, 5793
 REPEATS = int(sys.argv[2]) if len(sys.argv) > 2 else 7
 torch.manual_seed(0)
 batch = dict(pose=torch.randn(B, T, 141), positions=torch.randn(B, T, 47, 3) * 10, face=torch.randn(B, T, 51),
-             audio_features=torch.randn(B, T, DA), word=torch.randint(0, V, (B, T)), emotion=torch.randint(0, 8, (B, T)),
-             semantic=torch.rand(B, T), speaker=torch.randint(0, 30, (B,)))
+             audio_features=torch.randn(B, T, DA), word=torch.randint(0, V, (B, T)),
+             emotion=torch.randint(0, 8, (B, T)), semantic=torch.rand(B, T), speaker=torch.randint(0, 30, (B,)))
 face = FaceGenerator(DA, V)
 fusion = FusionNet(DA, V, face_dim=face.hidden)
 model = HIP(fusion, BodyDecoder(fusion.out_dim), HandDecoder(fusion.out_dim), face, PeriodicityDisentanglement(),
