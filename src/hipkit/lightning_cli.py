@@ -92,6 +92,9 @@ class HipkitCLI(LightningCLI):
         data_config = _plain(section["data"])
         stage_settings = section.get("stages") or {}
         for name, component in self.model.stages().items():
+            if name in self.model.stage_checkpoints:
+                print(f"[stage {name}] weights from {self.model.stage_checkpoints[name]}", flush=True)
+                continue
             component_config = _plain(section["model"]["init_args"][name])
             trainer_kwargs = {**DEFAULT_STAGE_TRAINER, **stage_settings.get(name, {})}
             key = stages.stage_key(component_config, data_config, trainer_kwargs, section.get("seed_everything"))

@@ -1,6 +1,8 @@
 """Base class of hipkit's systems (HIP and the baselines): stages, freezing and the shared evaluation."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import lightning as L
 from torch import nn
 
@@ -36,6 +38,7 @@ class System(L.LightningModule):
         super().__init__()
         self.fgd, self.metrics_mode = fgd, metrics_mode
         self.evaluations: nn.ModuleDict | None = None
+        self.stage_checkpoints: dict[str, Path] = {}  # stages whose weights the user gave (not trained by fit)
 
     def stages(self) -> dict[str, L.LightningModule]:
         """Components trained before the system, by the name of their constructor argument (e.g. ``pd``, ``face``).

@@ -30,6 +30,7 @@ from lightning.pytorch.cli import OptimizerCallable
 from hipkit.components.decoders import BodyDecoder, HandDecoder
 from hipkit.components.enhancer import PeriodicEnhancer
 from hipkit.components.face import FaceGenerator
+from hipkit.components.fgd_autoencoder import FGDAutoencoder
 from hipkit.components.fusion import FusionNet
 from hipkit.components.periodicity import PeriodicityDisentanglement
 from hipkit.data.skeleton import merge_body_hands
@@ -55,8 +56,10 @@ class HIP(System):
         parameter_weight: float = 1.0,
         pd_targets: Literal["clip", "sliding"] = "clip",
         optimizer: OptimizerCallable = torch.optim.Adam,
+        fgd: FGDAutoencoder | None = None,
+        metrics_mode: Literal["official", "corrected"] = "official",
     ) -> None:
-        super().__init__()
+        super().__init__(fgd=fgd, metrics_mode=metrics_mode)
         self.save_hyperparameters()
         if (pd is None) != (enhancer is None):
             raise ValueError("HIP needs both pd and enhancer (P on) or neither (P off); the enhancer learns PD targets")
@@ -74,24 +77,16 @@ class HIP(System):
         self.face, self.pd, self.enhancer = face, pd, enhancer
         self.velocity_weight, self.parameter_weight, self.optimizer = velocity_weight, parameter_weight, optimizer
         self.pd_targets = pd_targets
-        for stage in self.frozen_stages:
-            stage.requires_grad_(False)
-            stage.eval()
-        if face_checkpoint is not None:
-            self.load_stage("face", face_checkpoint)
-        if pd_checkpoint is not None:
-            self.load_stage("pd", pd_checkpoint)
+        self.freeze_stages()
+        for name, checkpoint in (("face", face_checkpoint), ("pd", pd_checkpoint)):
+            if checkpoint is not None:
+                self.load_stage(name, checkpoint)
+                self.stage_checkpoints[name] = Path(checkpoint)
 
-    @property
-    def frozen_stages(self) -> list[torch.nn.Module]:
-        return [stage for stage in (self.face, self.pd) if stage is not None]
-
-    def train(self, mode: bool = True) -> HIP:
-        """Train mode for the trained parts only; the frozen stages stay in eval mode (dropout/BatchNorm fixed)."""
-        super().train(mode)
-        for stage in self.frozen_stages:
-            stage.eval()
-        return self
+    def stages(self) -> dict[str, torch.nn.Module]:
+        """The FGD autoencoder, the face generator and the PD: trained alone first, frozen here."""
+        own = {"face": self.face, "pd": self.pd}
+        return {**super().stages(), **{name: stage for name, stage in own.items() if stage is not None}}
 
     def load_stage(self, name: str, checkpoint: Path | str) -> None:
         """Load the weights of stage ``"face"`` or ``"pd"`` from a state_dict or a Lightning checkpoint file."""
