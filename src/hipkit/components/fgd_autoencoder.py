@@ -89,7 +89,8 @@ class FGDAutoencoder(Component):
         super().__init__()
         if loss_reduction not in ("batch_sum", "mean"):
             raise ValueError(f"loss_reduction must be 'batch_sum' or 'mean', got {loss_reduction!r}")
-        self.save_hyperparameters()
+        # plain attributes, not hparams: nested in a system under LightningCLI, hparams hold the system's config
+        self.loss_reduction, self.velocity_weight, self.lr = loss_reduction, velocity_weight, lr
         self.num_features = features
         self.encoder = PoseEncoderConv(pose_dim, features, fc_slope)
         self.decoder = PoseDecoderConv(pose_dim, features, fc_slope)
@@ -107,8 +108,8 @@ class FGDAutoencoder(Component):
         averaged over the batch (``loss_reduction``)."""
         l1 = (rec - target).abs().mean(dim=(1, 2))
         vel = ((rec.diff(dim=1) - target.diff(dim=1)) ** 2).mean(dim=(1, 2))
-        per_sample = l1 + self.hparams.velocity_weight * vel
-        return per_sample.sum() if self.hparams.loss_reduction == "batch_sum" else per_sample.mean()
+        per_sample = l1 + self.velocity_weight * vel
+        return per_sample.sum() if self.loss_reduction == "batch_sum" else per_sample.mean()
 
     def training_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> torch.Tensor:
         pose = batch["pose"]
@@ -121,7 +122,7 @@ class FGDAutoencoder(Component):
         self.log("val/ae_loss", self.reconstruction_loss(self(pose), pose), batch_size=pose.shape[0])
 
     def configure_optimizers(self) -> torch.optim.Optimizer:
-        return torch.optim.Adam(self.parameters(), lr=self.hparams.lr, betas=(0.5, 0.999))
+        return torch.optim.Adam(self.parameters(), lr=self.lr, betas=(0.5, 0.999))
 
     def load_official(self, path: str | os.PathLike) -> None:
         """Load the released ``ae_300.bin`` (HalfEmbeddingNet) strictly.
