@@ -39,6 +39,7 @@ class System(L.LightningModule):
         self.fgd, self.metrics_mode = fgd, metrics_mode
         self.evaluations: nn.ModuleDict | None = None
         self.stage_checkpoints: dict[str, Path] = {}  # stages whose weights the user gave (not trained by fit)
+        self.data_info: dict | None = None  # set from the DataModule in setup, saved in checkpoints
 
     def stages(self) -> dict[str, L.LightningModule]:
         """Components trained before the system, by the name of their constructor argument (e.g. ``pd``, ``face``).
@@ -67,10 +68,25 @@ class System(L.LightningModule):
             return
         check_data_dims(self, datamodule)
         stats, names = datamodule.stats, datamodule.face_names
+        self.data_info = {
+            "pose_mean": stats.pose_mean, "pose_std": stats.pose_std, "face_mean": stats.face_mean,
+            "face_std": stats.face_std, "audio_mean": float(stats.audio_mean), "audio_std": float(stats.audio_std),
+            "norm_mode": stats.mode, "face_names": list(names), "vocab": list(datamodule.vocab.words),
+            "speaker_ids": list(datamodule.speaker_ids), "pose_fps": float(datamodule.pose_fps),
+        }
         self.evaluations = nn.ModuleDict({
             "val": GestureEvaluation(stats, names, self.fgd, beat_align=False, mode=self.metrics_mode),
             "test": GestureEvaluation(stats, names, self.fgd, beat_align=True, mode=self.metrics_mode),
         })
+
+    def on_save_checkpoint(self, checkpoint: dict) -> None:
+        """Keep what generation needs without the corpus: normalisation statistics, vocabulary words, face names,
+        speaker ids and the pose rate (tensors, floats, strings: loadable with ``weights_only=True``)."""
+        if self.data_info is not None:
+            checkpoint["hipkit_data"] = self.data_info
+
+    def on_load_checkpoint(self, checkpoint: dict) -> None:
+        self.data_info = checkpoint.get("hipkit_data")
 
     def _score(self, loop: str, outputs: dict, batch: dict) -> None:
         if self.evaluations is not None and isinstance(outputs, dict) and "pose" in outputs:
