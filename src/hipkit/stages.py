@@ -9,15 +9,14 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import time
 from pathlib import Path
-from typing import Any
 
 import lightning as L
 import torch
 from lightning.pytorch.loggers import CSVLogger
 
+from hipkit.atomic import atomic_path, atomic_write_text
 from hipkit.runs import resumable_checkpoint, runs_root
 
 # DataModule settings that do not change what a stage learns.
@@ -30,12 +29,6 @@ def stage_key(component: dict, data: dict, trainer: dict, seed: int | None) -> s
     payload = json.dumps({"component": component, "data": data, "trainer": trainer, "seed": seed},
                          sort_keys=True, default=str)
     return hashlib.sha256(payload.encode()).hexdigest()[:16]
-
-
-def atomic_torch_save(obj: Any, path: Path) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
 
 
 def ensure_stage(name: str, component: L.LightningModule, datamodule: L.LightningDataModule, key: str,
@@ -63,9 +56,9 @@ def ensure_stage(name: str, component: L.LightningModule, datamodule: L.Lightnin
     )
     trainer.fit(component, datamodule=datamodule, ckpt_path=str(resume) if resume.is_file() else None)
     if trainer.is_global_zero:
-        atomic_torch_save(component.state_dict(), weights)
+        with atomic_path(weights) as temp:
+            torch.save(component.state_dict(), temp)
         seconds = time.perf_counter() - start
-        (folder / "stage.json.tmp").write_text(json.dumps({"name": name, "key": key, "seconds": seconds}))
-        os.replace(folder / "stage.json.tmp", folder / "stage.json")
+        atomic_write_text(folder / "stage.json", json.dumps({"name": name, "key": key, "seconds": seconds}))
         print(f"[stage {name}] done in {seconds:.1f} s", flush=True)
     return folder

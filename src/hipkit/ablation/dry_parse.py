@@ -34,11 +34,10 @@ def dry_parse(args: list[str]) -> dict:
 def main() -> None:
     request, result = Path(sys.argv[1]), Path(sys.argv[2])
     del sys.argv[1:]  # LightningCLI warns when args and sys.argv are both given
-    from hipkit.export.atomic import atomic_output
+    from hipkit.atomic import atomic_write_text
 
     answers = {name: dry_parse(args) for name, args in json.loads(request.read_text()).items()}
-    with atomic_output(result) as temp:
-        temp.write_text(json.dumps(answers))
+    atomic_write_text(result, json.dumps(answers))
 
 
 if __name__ == "__main__":

@@ -26,7 +26,7 @@ from pathlib import Path
 
 from hipkit.ablation.plan import Plan, PlanError, Variant, load_plan
 from hipkit.ablation.table import METRICS_FILE, Row, collect, flat_rows, write_results
-from hipkit.export.atomic import atomic_output
+from hipkit.atomic import atomic_write_text
 from hipkit.runs import runs_root
 
 LOG_FILE = "log.txt"
@@ -173,8 +173,7 @@ def ablate(plan: Path, dry_run: bool = False, only: list[str] | None = None, see
             print(f"{step}: finished before, skipped", flush=True)
             continue
         print(f"{step}: running (log: {run_dir / LOG_FILE})", flush=True)
-        with atomic_output(run_dir / CONFIG_FILE) as temp:
-            temp.write_text(configs[variant.name])
+        atomic_write_text(run_dir / CONFIG_FILE, configs[variant.name])
         start = time.perf_counter()
         code = run_variant(fit_command(plan, variant, name, seed), child_env(plan, variant, root), run_dir)
         if code == 0 and (run_dir / METRICS_FILE).is_file():

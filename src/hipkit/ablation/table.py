@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from hipkit.ablation.plan import Plan
-from hipkit.export.atomic import atomic_output
+from hipkit.atomic import atomic_path, atomic_write_text
 
 METRICS_FILE = "test_metrics.json"
 
@@ -151,13 +151,11 @@ def as_json(plan: Plan, rows: list[Row], seeds: int) -> dict:
 def write_results(plan: Plan, rows: list[Row], folder: Path, seeds: int) -> str:
     """Write ``results.md``, ``results.csv`` and ``results.json`` atomically into ``folder``; return the markdown."""
     text = markdown(plan, rows)
-    with atomic_output(folder / "results.md") as temp:
-        temp.write_text(text)
+    atomic_write_text(folder / "results.md", text)
     columns, data = flat_rows(plan, rows)
-    with atomic_output(folder / "results.csv") as temp, temp.open("w", newline="") as handle:
+    with atomic_path(folder / "results.csv") as temp, temp.open("w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(columns)
         writer.writerows(data)
-    with atomic_output(folder / "results.json") as temp:
-        temp.write_text(json.dumps(as_json(plan, rows, seeds), indent=2, ensure_ascii=False))
+    atomic_write_text(folder / "results.json", json.dumps(as_json(plan, rows, seeds), indent=2, ensure_ascii=False))
     return text

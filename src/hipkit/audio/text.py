@@ -24,13 +24,13 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 
 import torch
 from torch import nn
+
+from hipkit.atomic import atomic_write_text
 
 PAD, SOS, EOS, UNK = 0, 1, 2, 3
 SPECIALS = ("<PAD>", "<SOS>", "<EOS>", "<UNK>")
@@ -86,15 +86,8 @@ class Vocabulary:
 
     def save(self, path: str | Path) -> None:
         """Write JSON atomically (temp file in the same folder, then ``os.replace``)."""
-        path = Path(path)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8") as f:
-                json.dump({"format": _FORMAT, "specials": list(SPECIALS), "words": self.words}, f, ensure_ascii=False)
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        atomic_write_text(path, json.dumps({"format": _FORMAT, "specials": list(SPECIALS), "words": self.words},
+                                           ensure_ascii=False))
 
     @classmethod
     def load(cls, path: str | Path) -> Vocabulary:

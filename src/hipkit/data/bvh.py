@@ -15,12 +15,12 @@ Conventions:
 from __future__ import annotations
 
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from hipkit.atomic import atomic_path
 from hipkit.data.bvh_hierarchy import BvhSkeleton, format_hierarchy, parse_hierarchy
 from hipkit.data.motion_rows import RowValueError, parse_rows
 
@@ -113,13 +113,6 @@ def write_bvh(path: str | os.PathLike, skeleton: BvhSkeleton, motion: np.ndarray
         raise ValueError(f"write_bvh({path}): frame_time must be > 0 seconds, got {frame_time}")
     header = format_hierarchy(skeleton) + ["MOTION", f"Frames: {len(motion)}", f"Frame Time: {frame_time:.9g}", ""]
     row = "\t".join(["%.6f"] * motion.shape[1]) + "\n"
-    handle, temp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(handle, "w", newline="\n") as file:
-            file.write("\n".join(header))
-            file.write((row * len(motion)) % tuple(motion.ravel()))
-        os.chmod(temp, 0o644)
-        os.replace(temp, path)
-    except BaseException:
-        Path(temp).unlink(missing_ok=True)
-        raise
+    with atomic_path(path) as temp, open(temp, "w", newline="\n") as file:
+        file.write("\n".join(header))
+        file.write((row * len(motion)) % tuple(motion.ravel()))

@@ -17,12 +17,12 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import tempfile
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
+
+from hipkit.atomic import atomic_path, atomic_write_text
 
 CACHE_FORMAT = 1
 
@@ -40,20 +40,8 @@ def source_key(paths: dict[str, Path]) -> str:
     return _digest(rows)
 
 
-def _atomic_write(path: Path, write: Callable) -> None:
-    """Call ``write(handle)`` on a temp file next to ``path``, then ``os.replace``; no partial file on error."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            write(handle)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def _write_json(path: Path, value) -> None:
-    _atomic_write(path, lambda h: h.write(json.dumps(value, indent=1, sort_keys=True, default=str).encode()))
+    atomic_write_text(path, json.dumps(value, indent=1, sort_keys=True, default=str))
 
 
 class PreprocessCache:
@@ -78,7 +66,8 @@ class PreprocessCache:
         if path.is_file():
             return path, False
         arrays = build()
-        _atomic_write(path, lambda handle: np.savez(handle, **arrays))
+        with atomic_path(path) as temp, open(temp, "wb") as handle:
+            np.savez(handle, **arrays)
         return path, True
 
     @staticmethod

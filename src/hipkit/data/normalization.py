@@ -14,8 +14,6 @@ otherwise give inf/NaN). ``NormStats.zero_std_channels`` lets callers refuse off
 """
 from __future__ import annotations
 
-import os
-import tempfile
 from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,6 +21,8 @@ from typing import Iterable, Literal
 
 import numpy as np
 import torch
+
+from hipkit.atomic import atomic_path
 
 NormMode = Literal["official", "corrected"]
 STD_FLOOR = 1e-8
@@ -100,14 +100,8 @@ class NormStats:
         """Write an ``.npz`` atomically (temp file in the same folder, then ``os.replace``)."""
         path = Path(path)
         arrays = {k: getattr(self, k).numpy() for k in ("pose_mean", "pose_std", "face_mean", "face_std")}
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "wb") as handle:
-                np.savez(handle, **arrays, audio=np.array([self.audio_mean, self.audio_std]), mode=np.array(self.mode))
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        with atomic_path(path) as temp, open(temp, "wb") as handle:
+            np.savez(handle, **arrays, audio=np.array([self.audio_mean, self.audio_std]), mode=np.array(self.mode))
 
     @classmethod
     def load(cls, path: Path) -> NormStats:

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from hipkit.data.skeleton import POSE_DIM
-from hipkit.export.atomic import atomic_output
+from hipkit.atomic import atomic_path
 
 _OPTIONAL = ("positions", "face", "face_names", "audio")
 
@@ -67,7 +67,7 @@ class GestureBundle:
                   "audio_sample_rate": np.int64(self.audio_sample_rate),
                   "metadata": np.str_(json.dumps(self.metadata))}
         arrays.update({key: np.asarray(getattr(self, key)) for key in _OPTIONAL if getattr(self, key) is not None})
-        with atomic_output(path) as temp, open(temp, "wb") as file:
+        with atomic_path(path) as temp, open(temp, "wb") as file:
             np.savez(file, **arrays)
 
     @classmethod

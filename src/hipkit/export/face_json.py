@@ -21,7 +21,7 @@ from typing import Sequence
 import numpy as np
 
 from hipkit.audio.resample import resample_to_pose_frames
-from hipkit.export.atomic import atomic_output
+from hipkit.atomic import atomic_write_text
 
 
 def resample_face(face: np.ndarray, fps_in: float, fps_out: float) -> np.ndarray:
@@ -51,5 +51,4 @@ def write_face_json(
     weights = face if fps_out is None else resample_face(face, fps_in, fps_out)
     frames = [{"time": round(k / rate, 6), "weights": [round(float(w), 6) for w in row]}
               for k, row in enumerate(weights)]
-    with atomic_output(path) as temp:
-        temp.write_text(json.dumps({"names": [str(n) for n in names], "frames": frames}), encoding="utf-8")
+    atomic_write_text(path, json.dumps({"names": [str(n) for n in names], "frames": frames}))

@@ -19,7 +19,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from hipkit.export.atomic import atomic_output
+from hipkit.atomic import atomic_path
 
 
 class PeriodicDecomposition(NamedTuple):
@@ -75,7 +75,7 @@ def pca_2d(features: np.ndarray) -> np.ndarray:
 
 def _save(figure: Figure, path: str | os.PathLike) -> None:
     FigureCanvasAgg(figure)
-    with atomic_output(path, suffix=".png") as temp:
+    with atomic_path(path, suffix=".png") as temp:
         figure.savefig(temp, format="png", dpi=120)
 
 

@@ -27,7 +27,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 
-from hipkit.export.atomic import atomic_output
+from hipkit.atomic import atomic_path
 
 MAIN_BLENDSHAPES = ("jawOpen", "mouthSmileLeft", "browInnerUp", "eyeBlinkLeft")
 
@@ -129,7 +129,7 @@ def render_video(
     canvas.draw()
     background = canvas.copy_from_bbox(figure.bbox)
     width, height = canvas.get_width_height()
-    with tempfile.TemporaryDirectory() as scratch, atomic_output(path, suffix=".mp4") as temp:
+    with tempfile.TemporaryDirectory() as scratch, atomic_path(path, suffix=".mp4") as temp:
         command = [imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-hide_banner", "-loglevel", "error",
                    "-f", "rawvideo", "-pix_fmt", "rgba", "-s", f"{width}x{height}", "-r", f"{fps}", "-i", "-"]
         if audio is not None:

@@ -44,6 +44,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from hipkit.atomic import atomic_write_text
 from hipkit.data.bvh import write_bvh
 
 from .face import ARKIT_NAMES, synthesize_face
@@ -55,7 +56,7 @@ from .speech import SAMPLE_RATE, synthesize_speech
 from .styles import EMOTION_STYLES, EMOTIONS, SPEAKER_STYLES
 from .takes import TakePlan, plan_corpus
 from .timeline import make_timeline
-from .writers import write_emotion_csv, write_face_json, write_semantic_txt, write_text, write_textgrid, write_wav
+from .writers import write_emotion_csv, write_face_json, write_semantic_txt, write_textgrid, write_wav
 
 __all__ = ["DEFAULT_MINUTES", "EXTENSIONS", "MANIFEST", "VERSION", "synthesize", "synthesize_take"]
 
@@ -107,5 +108,5 @@ def synthesize(out: str | Path, minutes: float = DEFAULT_MINUTES, seed: int = 0,
         synthesize_take(out, plan, seed)
     takes = [{"stem": p.stem, "speaker": p.speaker, "split": p.split, "emotion": p.emotion, "seconds": p.duration}
              for p in plans]
-    write_text(manifest, json.dumps({**wanted, "takes": takes, "files": files}, indent=1) + "\n")
+    atomic_write_text(manifest, json.dumps({**wanted, "takes": takes, "files": files}, indent=1) + "\n")
     return out

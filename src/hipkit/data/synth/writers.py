@@ -11,35 +11,15 @@
 from __future__ import annotations
 
 import json
-import os
-import tempfile
-from contextlib import contextmanager
 from pathlib import Path
-from typing import Iterator, Sequence
+from typing import Sequence
 
 import numpy as np
 import soundfile
 
+from hipkit.atomic import atomic_path, atomic_write_text
+
 from .timeline import SEMANTIC_SCORES, GestureEvent
-
-
-@contextmanager
-def atomic_path(path: Path) -> Iterator[Path]:
-    """Yield a temporary path next to ``path``; on success it replaces ``path``, on error it is removed."""
-    handle, temp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(handle)
-    try:
-        yield Path(temp)
-        os.replace(temp, path)
-    except BaseException:
-        Path(temp).unlink(missing_ok=True)
-        raise
-
-
-def write_text(path: Path, text: str) -> None:
-    """Write UTF-8 text atomically with ``\\n`` line ends."""
-    with atomic_path(path) as temp:
-        temp.write_text(text, encoding="utf-8", newline="\n")
 
 
 def write_face_json(path: Path, names: Sequence[str], weights: np.ndarray, fps: float) -> None:
@@ -48,7 +28,7 @@ def write_face_json(path: Path, names: Sequence[str], weights: np.ndarray, fps: 
         raise ValueError(f"write_face_json({path}): weights must be (frames, {len(names)}), got {weights.shape}")
     frames = [{"time": round(i / fps, 6), "weights": row}
               for i, row in enumerate(np.round(weights, 4).tolist())]
-    write_text(path, json.dumps({"names": list(names), "frames": frames}, separators=(",", ":")))
+    atomic_write_text(path, json.dumps({"names": list(names), "frames": frames}, separators=(",", ":")))
 
 
 def write_textgrid(path: Path, words: Sequence[tuple[str, float, float]], duration: float) -> None:
@@ -64,19 +44,19 @@ def write_textgrid(path: Path, words: Sequence[tuple[str, float, float]], durati
     for number, (text, start, end) in enumerate(words, start=1):
         lines += [f"        intervals [{number}]:", f"            xmin = {start:.4f} ",
                   f"            xmax = {end:.4f} ", f'            text = "{text}" ']
-    write_text(path, "\n".join(lines) + "\n")
+    atomic_write_text(path, "\n".join(lines) + "\n")
 
 
 def write_emotion_csv(path: Path, emotion_name: str, emotion_class: int, duration: float) -> None:
     """One emotion interval over the whole file."""
-    write_text(path, f"{emotion_name},0.000,{duration:.3f},{duration:.3f},{emotion_class}\n")
+    atomic_write_text(path, f"{emotion_name},0.000,{duration:.3f},{duration:.3f},{emotion_class}\n")
 
 
 def write_semantic_txt(path: Path, events: Sequence[GestureEvent]) -> None:
     """One tab-separated line per gesture event (type code, times, score, keyword)."""
     lines = [f"{e.code}\t{e.start:.3f}\t{e.end:.3f}\t{e.end - e.start:.3f}\t{SEMANTIC_SCORES[e.code]:.1f}\t{e.keyword}"
              for e in events]
-    write_text(path, "".join(line + "\n" for line in lines))
+    atomic_write_text(path, "".join(line + "\n" for line in lines))
 
 
 def write_wav(path: Path, audio: np.ndarray, sample_rate: int) -> None:
