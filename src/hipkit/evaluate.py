@@ -1,9 +1,9 @@
 """``hipkit evaluate``: score a folder of generated results against ground truth, without a model.
 
 Each result is matched to the ground-truth file with the same stem. A result is either
-- a BEAT-format BVH (``<stem>.bvh``; the 141 BEAT channels are extracted and resampled to ``fps`` exactly as BEAT's
-  preprocessing does) with an optional ARKit face JSON (``<stem>.json``, read at ``face_json_fps`` and kept every
-  ``face_json_fps / fps``-th frame), or
+- a BEAT-format BVH (``<stem>.bvh``; read by ``hipkit.data.beat.read_beat_pose``: the 141 BEAT channels picked by
+  joint name, at ``fps`` with the rows BEAT's preprocessing keeps) with an optional ARKit face JSON (``<stem>.json``,
+  read at ``face_json_fps`` and kept every ``face_json_fps / fps``-th frame), or
 - an ``.npz`` with ``pose`` (T, 141) degrees, optional ``face`` (T, F), ``face_names`` (F,) and ``semantic`` (T,).
 Prediction and ground truth are clipped to their common length (fidelity: BEAT's models emit the GT length).
 
@@ -20,10 +20,9 @@ import numpy as np
 import torch
 
 from hipkit.data.annotations import read_face_json
-from hipkit.data.bvh import beat_frame_offset, extract_channels, read_bvh
-from hipkit.data.bvh_hierarchy import parse_hierarchy
+from hipkit.data.beat import read_beat_pose
 from hipkit.data.normalization import NormStats
-from hipkit.data.skeleton import BEAT141_CHANNELS, NUM_CHANNELS, POSE_DIM
+from hipkit.data.skeleton import POSE_DIM
 from hipkit.data.wav import load_wave
 
 METRICS = ("FGD", "SRGR", "L1Diversity", "BeatAlign", "LAD", "FAD")
@@ -39,20 +38,6 @@ class Result:
     semantic: np.ndarray | None = None
 
 
-def _read_bvh_pose(path: Path, fps: float) -> np.ndarray:
-    """BEAT BVH -> (T, 141) degrees at ``fps``, keeping BEAT's rows (file lines ``i % every == 0``)."""
-    with open(path, "rb") as handle:
-        lines = (raw.decode("utf-8", errors="replace").rstrip("\r\n") for raw in handle)
-        _, _, frame_time, header_lines = parse_hierarchy(lines, str(path))
-    every = round(1.0 / (fps * frame_time)) if frame_time > 0 else 0
-    if every < 1 or abs(every * frame_time * fps - 1.0) > 1e-3:
-        raise ValueError(f"{path}: Frame Time {frame_time} s is not a whole multiple of 1/{fps} s")
-    motion = read_bvh(path, every=every, offset=beat_frame_offset(header_lines, every)).motion
-    if motion.shape[1] != NUM_CHANNELS:
-        raise ValueError(f"{path}: expected BEAT's {NUM_CHANNELS}-channel skeleton, got {motion.shape[1]} channels")
-    return extract_channels(motion, BEAT141_CHANNELS)
-
-
 def load_result(folder: Path, stem: str, fps: float = 15.0, face_json_fps: float = 60.0) -> Result:
     """Read ``folder/<stem>.npz`` or ``folder/<stem>.bvh`` (+ ``<stem>.json``)."""
     npz, bvh, face_json = (folder / f"{stem}{ext}" for ext in (".npz", ".bvh", ".json"))
@@ -64,7 +49,7 @@ def load_result(folder: Path, stem: str, fps: float = 15.0, face_json_fps: float
             names = [str(n) for n in data["face_names"]] if "face_names" in data else None
             result = Result(get("pose"), get("face"), names, get("semantic"))
     elif bvh.is_file():
-        result = Result(_read_bvh_pose(bvh, fps))
+        result = Result(read_beat_pose(bvh, fps)[0])
         if face_json.is_file():
             track = read_face_json(face_json)
             result.face = track.weights[:: round(face_json_fps / fps)].astype(np.float64)

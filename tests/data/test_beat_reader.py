@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from beat_fixture_files import FACE_NAMES, FrameEnergy, beat_skeleton, motion_rows, write_take
 
-from hipkit.data.beat import BeatName, discover, preprocess
+from hipkit.data.beat import BeatName, discover, preprocess, read_beat_pose
 from hipkit.data.bvh import read_bvh, write_bvh
 from hipkit.data.skeleton import JOINTS, TORSO, _arm, _leg
 
@@ -64,6 +64,18 @@ def test_15_fps_offset_follows_the_header_length(tmp_path):
     write_bvh(folder / f"{STEM}.bvh", skeleton, motion_rows(481), 1 / 120)
     out = preprocess(_only(tmp_path), FrameEnergy())
     np.testing.assert_allclose(out["pose"][:, 0], (5 + 8 * np.arange(len(out["pose"]))) / 100, atol=1e-6)
+
+
+def test_read_beat_pose_keeps_beat_rows_at_any_whole_rate_ratio(tmp_path):
+    path = tmp_path / "x.bvh"
+    write_bvh(path, beat_skeleton(), motion_rows(40), 1 / 30)
+    pose, motion = read_beat_pose(path)  # 30 -> 15 fps: every 2; 431 header lines keep rows 1, 3, ..., 39
+    assert pose.shape == (20, 141) and motion.frame_time == pytest.approx(1 / 15)
+    np.testing.assert_allclose(pose[:, 0], (1 + 2 * np.arange(20)) / 100)
+    with pytest.raises(ValueError, match=r"x\.bvh: Frame Time 0\.0333333 s; BEAT motion is 120 fps"):
+        read_beat_pose(path, source_fps=120)
+    with pytest.raises(ValueError, match=r"x\.bvh: Frame Time 0\.0333.* s is not a whole multiple of 1/20 s"):
+        read_beat_pose(path, fps=20)
 
 
 def test_pose_and_positions_are_picked_by_joint_name(tmp_path):

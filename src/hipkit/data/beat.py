@@ -2,6 +2,7 @@
 
 ``discover(root, speakers)`` finds ``<root>/<spk>/<spk>_<name>_<type>_<a>_<b>.bvh`` with its companions
 (``.json`` face, ``.wav``/``.flac``/``.mp3`` audio, ``.TextGrid``, ``.csv`` emotion, ``.txt`` semantic).
+``read_beat_pose(path, fps)`` reads a BEAT BVH's 141 pose values at ``fps`` (also ``hipkit evaluate``'s BVH reader);
 ``preprocess(file, audio_encoder)`` turns one take into the arrays the cache stores:
 
 | key | shape | dtype | content |
@@ -31,7 +32,8 @@ import numpy as np
 
 from hipkit.audio.base import AudioEncoder
 from hipkit.data import annotations
-from hipkit.data.bvh import read_bvh
+from hipkit.data.bvh import BvhMotion, read_bvh
+from hipkit.data.bvh_hierarchy import parse_hierarchy
 from hipkit.data.kinematics import joint_positions
 from hipkit.data.skeleton import BEAT141_JOINTS
 from hipkit.data.splits import Split, half_offset, split_of
@@ -119,18 +121,38 @@ def discover(root: Path, speakers: list[int]) -> tuple[list[BeatFile], dict[str,
     return files, problems
 
 
-def _read_pose(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """BVH -> (pose (N, 141) float32 degrees, positions (N, 47, 3) float32 cm) at 15 fps, BEAT's line offset."""
-    motion = read_bvh(path, every=MOTION_EVERY, offset="beat")
-    if abs(motion.frame_time * POSE_FPS - 1.0) > 1e-3:
-        raise ValueError(f"{path}: Frame Time {motion.frame_time / MOTION_EVERY:.6g} s; BEAT motion is "
-                         f"{MOTION_FPS} fps (Frame Time {1 / MOTION_FPS:.6g} s)")
+def read_beat_pose(path: Path, fps: float = POSE_FPS, source_fps: float | None = None) -> tuple[np.ndarray, BvhMotion]:
+    """BEAT BVH -> (pose (N, 141) float64 degrees, the kept rows as a ``BvhMotion``) at ``fps``.
+
+    Rows are BEAT's: file lines ``i % every == 0``, ``every`` = file rate / ``fps`` (must be whole, e.g. 120 -> 15:
+    8; a 15 fps export: 1). ``source_fps`` (BEAT's 120) also requires that file rate. The 141 values are the
+    rotation channels of ``BEAT141_JOINTS``, picked by joint name. Errors name ``path``.
+    """
+    with open(path, "rb") as handle:
+        lines = (raw.decode("utf-8", errors="replace").rstrip("\r\n") for raw in handle)
+        _, _, frame_time, _ = parse_hierarchy(lines, str(path))
+    if source_fps is not None and abs(frame_time * source_fps - 1.0) > 1e-3:
+        raise ValueError(f"{path}: Frame Time {frame_time:.6g} s; BEAT motion is {source_fps} fps "
+                         f"(Frame Time {1 / source_fps:.6g} s)")
+    every = round(1.0 / (fps * frame_time)) if frame_time > 0 else 0
+    if every < 1 or abs(every * frame_time * fps - 1.0) > 1e-3:
+        raise ValueError(f"{path}: Frame Time {frame_time} s is not a whole multiple of 1/{fps} s")
+    motion = read_bvh(path, every=every, offset="beat")
     try:
         columns = motion.skeleton.rotation_columns(BEAT141_JOINTS)
+    except ValueError as error:
+        raise ValueError(f"{path}: {error}") from None
+    return motion.motion[:, columns], motion
+
+
+def _read_pose(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """BVH -> (pose (N, 141) float32 degrees, positions (N, 47, 3) float32 cm) at 15 fps from 120 fps motion."""
+    pose, motion = read_beat_pose(path, source_fps=MOTION_FPS)
+    try:
         positions = joint_positions(motion, joints=BEAT141_JOINTS, root_translation=False)
     except ValueError as error:
         raise ValueError(f"{path}: {error}") from None
-    return motion.motion[:, columns].astype(np.float32), np.asarray(positions, dtype=np.float32)
+    return pose.astype(np.float32), np.asarray(positions, dtype=np.float32)
 
 
 def _trim_seconds(file: BeatFile, pose_frames: int, samples: int, face_frames_60: int) -> int:
