@@ -103,13 +103,17 @@ def test_missing_joints_are_listed_with_the_file(tmp_path):
         preprocess(_only(tmp_path), FrameEnergy())
 
 
-def test_wrong_channel_count_names_the_file(tmp_path):
+@pytest.mark.parametrize("line, edit, message", [
+    (431 + 9, lambda text: text.rsplit("\t", 1)[0], r"motion row 9 .*227 values"),  # row 9 loses its last value
+    (431 + 17, lambda text: "nan" + text[text.index("\t"):], r"motion row 17 .*NaN"),
+])
+def test_bad_motion_row_names_the_file_and_row(tmp_path, line, edit, message):
     write_take(tmp_path / "2", STEM)
     path = tmp_path / "2" / f"{STEM}.bvh"
     lines = path.read_text().split("\n")
-    lines[440] = lines[440].rsplit("\t", 1)[0]  # motion row 9 loses its last value
+    lines[line] = edit(lines[line])
     path.write_text("\n".join(lines))
-    with pytest.raises(ValueError, match=rf"{STEM}\.bvh: motion row 9 .*227 values"):
+    with pytest.raises(ValueError, match=rf"{STEM}\.bvh: {message}"):
         preprocess(_only(tmp_path), FrameEnergy())
 
 
@@ -119,16 +123,6 @@ def test_joint_without_three_rotations_names_the_file(tmp_path):
     skeleton.channels[JOINTS.index("Neck")] = ["Xrotation", "Yrotation"]
     write_bvh(tmp_path / "2" / f"{STEM}.bvh", skeleton, motion_rows(481, skeleton.num_channels), 1 / 120)
     with pytest.raises(ValueError, match=rf"{STEM}\.bvh: .*\['Neck'\] do not have exactly 3 rotation channels"):
-        preprocess(_only(tmp_path), FrameEnergy())
-
-
-def test_nan_motion_names_the_file(tmp_path):
-    write_take(tmp_path / "2", STEM)
-    path = tmp_path / "2" / f"{STEM}.bvh"
-    lines = path.read_text().split("\n")
-    lines[431 + 17] = "nan" + lines[431 + 17][lines[431 + 17].index("\t"):]
-    path.write_text("\n".join(lines))
-    with pytest.raises(ValueError, match=rf"{STEM}\.bvh: motion row 17 .*NaN"):
         preprocess(_only(tmp_path), FrameEnergy())
 
 
