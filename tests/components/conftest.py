@@ -1,21 +1,8 @@
-"""Tiny random batches in the DataModule's contract (docs/ARCHITECTURE.md) for component tests."""
+"""Component-test fixtures: ``make_batch(b, t, audio_dim, face_dim, vocab, seed)`` builds a ``batches.random_batch``."""
 import pytest
-import torch
+from batches import random_batch
 
 
 @pytest.fixture
 def make_batch():
-    def make(b: int = 2, t: int = 12, audio_dim: int = 6, face_dim: int = 5, vocab: int = 20, seed: int = 0) -> dict:
-        g = torch.Generator().manual_seed(seed)
-        return {
-            "pose": torch.randn(b, t, 141, generator=g),
-            "positions": 10 * torch.randn(b, t, 47, 3, generator=g),
-            "face": torch.randn(b, t, face_dim, generator=g),
-            "audio_features": torch.randn(b, t, audio_dim, generator=g),
-            "word": torch.randint(0, vocab, (b, t), generator=g),
-            "emotion": torch.randint(0, 8, (b, t), generator=g),
-            "semantic": torch.rand(b, t, generator=g),
-            "speaker": torch.randint(0, 30, (b,), generator=g),
-        }
-
-    return make
+    return random_batch

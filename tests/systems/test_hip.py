@@ -1,3 +1,6 @@
+from functools import partial
+
+import batches
 import pytest
 import torch
 
@@ -9,16 +12,7 @@ from hipkit.components.periodicity import PeriodicityDisentanglement
 from hipkit.systems.hip import HIP
 
 A, V, F, H = 6, 20, 5, 8  # audio width, vocabulary, blendshapes, hidden widths
-
-
-def random_batch(b=2, t=12, seed=0):
-    g = torch.Generator().manual_seed(seed)
-    return {
-        "pose": torch.randn(b, t, 141, generator=g), "positions": 10 * torch.randn(b, t, 47, 3, generator=g),
-        "face": torch.randn(b, t, F, generator=g), "audio_features": torch.randn(b, t, A, generator=g),
-        "word": torch.randint(0, V, (b, t), generator=g), "emotion": torch.randint(0, 8, (b, t), generator=g),
-        "semantic": torch.rand(b, t, generator=g), "speaker": torch.randint(0, 30, (b,), generator=g),
-    }
+random_batch = partial(batches.random_batch, audio_dim=A, face_dim=F, vocab=V)
 
 
 def make_face():
