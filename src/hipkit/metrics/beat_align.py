@@ -3,9 +3,9 @@ from __future__ import annotations
 
 import numpy as np
 import torch
-from torchmetrics import Metric
 
 from hipkit.metrics.onsets import beat_align_onsets, gahr, speed_minima
+from hipkit.metrics.ratio import SumRatio
 
 MODES = ("official", "corrected")
 OFFICIAL_GROUPS = ((36, 39),)  # 141[36:39] = RHandR2 (labelled "right wrist" for the raw 228 layout), quirk Q5
@@ -55,7 +55,7 @@ def beat_align_score(
     return None if scores[0] is None else float(np.mean(scores))
 
 
-class BeatAlign(Metric):
+class BeatAlign(SumRatio):
     """BeatAlign averaged over files: unweighted as the official code, or ``frame_weighted`` by the number of
     scored motion frames (quirk Q8).
 
@@ -66,8 +66,7 @@ class BeatAlign(Metric):
     """
 
     higher_is_better = True
-    is_differentiable = False
-    full_state_update = False
+    nothing_scored = "no file with audio onsets was scored"
 
     def __init__(
         self,
@@ -90,8 +89,6 @@ class BeatAlign(Metric):
             fps=fps, sr=sr, sigma=sigma, order=order, t_start=t_start, t_end=t_end, mode=mode,
             groups=tuple(tuple(g) for g in groups) if groups else None,
         )
-        self.add_state("score_sum", torch.zeros((), dtype=torch.float64), dist_reduce_fx="sum")
-        self.add_state("weight", torch.zeros((), dtype=torch.float64), dist_reduce_fx="sum")
 
     def update(self, pose: torch.Tensor, audio: torch.Tensor) -> None:
         if pose.ndim != 3 or audio.ndim != 2 or pose.shape[0] != audio.shape[0]:
@@ -103,10 +100,5 @@ class BeatAlign(Metric):
             if score is not None:
                 fps, t_start, t_end = self.settings["fps"], self.settings["t_start"], self.settings["t_end"]
                 weight = min(len(seq) - 1, int(t_end * fps)) - int(t_start * fps) if self.frame_weighted else 1
-                self.score_sum += score * weight
-                self.weight += weight
-
-    def compute(self) -> torch.Tensor:
-        if self.weight == 0:
-            raise ValueError("BeatAlign.compute: no file with audio onsets was scored")
-        return self.score_sum / self.weight
+                self.numerator += score * weight
+                self.denominator += weight

@@ -3,9 +3,9 @@ from __future__ import annotations
 
 import numpy as np
 import torch
-from torchmetrics import Metric
 
 from hipkit.metrics.onsets import consistency_onsets, gahr, speed_minima
+from hipkit.metrics.ratio import SumRatio
 
 MODES = ("official", "corrected")
 UPPER_BODY = (3, 6, 9, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21)  # spine1-3, neck, collars, head, shoulders, elbows, wrists
@@ -58,7 +58,7 @@ def beat_consistency_score(
     return None if scores[0] is None else float(np.mean(scores))
 
 
-class BeatConsistency(Metric):
+class BeatConsistency(SumRatio):
     """BC over files weighted by (T − 2·trim); EMAGE prints it ×10.
 
     ``update(joints, audio)``: joints (B, T, J, 3) SMPL-X positions (metres) at ``fps``, audio (B, S) at ``sr``.
@@ -67,8 +67,7 @@ class BeatConsistency(Metric):
     """
 
     higher_is_better = True
-    is_differentiable = False
-    full_state_update = False
+    nothing_scored = "no file with audio onsets was scored"
 
     def __init__(
         self,
@@ -87,8 +86,6 @@ class BeatConsistency(Metric):
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         self.mean_speed = np.asarray(mean_speed, dtype=np.float64)
         self.settings = dict(fps=fps, sr=sr, sigma=sigma, order=order, threshold=threshold, trim=trim, mode=mode)
-        self.add_state("score_sum", torch.zeros((), dtype=torch.float64), dist_reduce_fx="sum")
-        self.add_state("weight", torch.zeros((), dtype=torch.float64), dist_reduce_fx="sum")
 
     def update(self, joints: torch.Tensor, audio: torch.Tensor) -> None:
         if joints.ndim != 4 or audio.ndim != 2 or joints.shape[0] != audio.shape[0]:
@@ -100,10 +97,5 @@ class BeatConsistency(Metric):
             score = beat_consistency_score(seq, wave, self.mean_speed, **self.settings)
             if score is not None:
                 length = seq.shape[0] - 2 * self.settings["trim"]
-                self.score_sum += score * length
-                self.weight += length
-
-    def compute(self) -> torch.Tensor:
-        if self.weight == 0:
-            raise ValueError("BeatConsistency.compute: no file with audio onsets was scored")
-        return self.score_sum / self.weight
+                self.numerator += score * length
+                self.denominator += length

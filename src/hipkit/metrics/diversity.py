@@ -2,8 +2,8 @@
 from __future__ import annotations
 
 import torch
-from torchmetrics import Metric
 
+from hipkit.metrics.ratio import SumRatio
 from hipkit.metrics.windows import beat_windows
 
 MODES = ("official", "corrected")
@@ -29,22 +29,10 @@ def l1_diversity_sums(
     return l1_deviation_sum(rows), rows.shape[0]
 
 
-class _L1Sum(Metric):
-    """Σ over files of Σ |x − file mean| divided by Σ rows."""
+class _L1Sum(SumRatio):
+    """Σ over files of Σ |x − file mean| (numerator) divided by Σ rows (denominator)."""
 
     higher_is_better = True
-    is_differentiable = False
-    full_state_update = False
-
-    def __init__(self, **kwargs) -> None:
-        super().__init__(**kwargs)
-        self.add_state("deviation_sum", torch.zeros((), dtype=torch.float64), dist_reduce_fx="sum")
-        self.add_state("rows", torch.zeros((), dtype=torch.float64), dist_reduce_fx="sum")
-
-    def compute(self) -> torch.Tensor:
-        if self.rows == 0:
-            raise ValueError(f"{type(self).__name__}.compute called before any update")
-        return self.deviation_sum / self.rows
 
 
 class L1Diversity(_L1Sum):
@@ -65,8 +53,8 @@ class L1Diversity(_L1Sum):
             raise ValueError(f"L1Diversity.update expects (B, T, D) poses, got shape {tuple(pose.shape)}")
         for seq in pose:
             total, rows = l1_diversity_sums(seq, self.window, self.stride, self.mode)
-            self.deviation_sum += total
-            self.rows += rows
+            self.numerator += total
+            self.denominator += rows
 
 
 class JointDiversity(_L1Sum):
@@ -80,5 +68,5 @@ class JointDiversity(_L1Sum):
         if joints.ndim != 4 or joints.shape[-1] != 3:
             raise ValueError(f"JointDiversity.update expects (B, T, J, 3) positions, got shape {tuple(joints.shape)}")
         for seq in joints:
-            self.deviation_sum += l1_deviation_sum(seq.reshape(seq.shape[0], -1))
-            self.rows += seq.shape[0]
+            self.numerator += l1_deviation_sum(seq.reshape(seq.shape[0], -1))
+            self.denominator += seq.shape[0]

@@ -4,7 +4,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import torch
-from torchmetrics import Metric
+
+from hipkit.metrics.ratio import SumRatio
 
 LIP_PREFIXES = ("jaw", "mouth")
 SPACES, REDUCTIONS, LVD_FORMS = ("raw", "normalised"), ("mean", "sum_dims"), ("evt", "e24")
@@ -18,27 +19,15 @@ def lip_indices(face_names: Sequence[str], prefixes: Sequence[str] = LIP_PREFIXE
     return picked
 
 
-class _SumCount(Metric):
-    """value = Σ error / Σ count over files."""
+class _SumCount(SumRatio):
+    """value = Σ error (numerator) / Σ count (denominator) over files."""
 
     higher_is_better = False
-    is_differentiable = False
-    full_state_update = False
-
-    def __init__(self, **kwargs) -> None:
-        super().__init__(**kwargs)
-        self.add_state("error_sum", torch.zeros((), dtype=torch.float64), dist_reduce_fx="sum")
-        self.add_state("count", torch.zeros((), dtype=torch.float64), dist_reduce_fx="sum")
 
     @staticmethod
     def _check(pred: torch.Tensor, target: torch.Tensor, what: str) -> None:
         if pred.shape != target.shape or pred.ndim < 3:
             raise ValueError(f"{what}: pred and target must both be (B, T, ...), got {tuple(pred.shape)} and {tuple(target.shape)}")
-
-    def compute(self) -> torch.Tensor:
-        if self.count == 0:
-            raise ValueError(f"{type(self).__name__}.compute called before any update")
-        return self.error_sum / self.count
 
 
 class FAD(_SumCount):
@@ -78,9 +67,9 @@ class FAD(_SumCount):
             if max(self.dims) >= pred.shape[-1]:
                 raise ValueError(f"face channel {max(self.dims)} selected but faces have {pred.shape[-1]} channels")
             pred, target = pred[..., self.dims], target[..., self.dims]
-        self.error_sum += ((pred - target) ** 2).sum()
+        self.numerator += ((pred - target) ** 2).sum()
         frames = pred.shape[0] * pred.shape[1]
-        self.count += frames * pred.shape[-1] if self.reduction == "mean" else frames
+        self.denominator += frames * pred.shape[-1] if self.reduction == "mean" else frames
 
 
 class LAD(FAD):
@@ -103,8 +92,8 @@ class FaceVertexMSE(_SumCount):
 
     def update(self, pred: torch.Tensor, target: torch.Tensor) -> None:
         self._check(pred, target, "FaceVertexMSE")
-        self.error_sum += ((pred.double() - target.double()) ** 2).sum()
-        self.count += pred[0].numel() * pred.shape[0]
+        self.numerator += ((pred.double() - target.double()) ** 2).sum()
+        self.denominator += pred[0].numel() * pred.shape[0]
 
 
 class LVD(_SumCount):
@@ -127,8 +116,8 @@ class LVD(_SumCount):
         gt_step = target[:, 1:] - target[:, :-1]
         for p, g, g_step in zip(pred, target, gt_step):
             if self.form == "evt":
-                self.error_sum += ((p[1:] - p[:-1]) - g_step).abs().sum()
-                self.count += p.numel()
+                self.numerator += ((p[1:] - p[:-1]) - g_step).abs().sum()
+                self.denominator += p.numel()
             else:
-                self.error_sum += ((p[1:] - g[:-1]) - g_step).abs().mean() * p.shape[0]
-                self.count += p.shape[0]
+                self.numerator += ((p[1:] - g[:-1]) - g_step).abs().mean() * p.shape[0]
+                self.denominator += p.shape[0]

@@ -2,7 +2,8 @@
 from __future__ import annotations
 
 import torch
-from torchmetrics import Metric
+
+from hipkit.metrics.ratio import SumRatio
 
 MODES = ("official", "corrected")
 
@@ -41,7 +42,7 @@ def srgr_hits(
     return (hits * semantic.double()[:, None]).sum() / normaliser
 
 
-class SRGR(Metric):
+class SRGR(SumRatio):
     """SRGR over files, weighted by frame count: Σ weighted hits / (Σ T · joints).
 
     ``update(pred, target, semantic)``: pred, target (B, T, 141) de-normalised degrees, semantic (B, T) or None;
@@ -50,8 +51,6 @@ class SRGR(Metric):
     """
 
     higher_is_better = True
-    is_differentiable = False
-    full_state_update = False
 
     def __init__(
         self, threshold: float = 4.0, normaliser: float = 0.165, joints: int = 47, mode: str = "official", **kwargs
@@ -60,20 +59,13 @@ class SRGR(Metric):
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         self.threshold, self.normaliser, self.joints, self.mode = threshold, normaliser, joints, mode
-        self.add_state("hit_sum", torch.zeros((), dtype=torch.float64), dist_reduce_fx="sum")
-        self.add_state("joint_frames", torch.zeros((), dtype=torch.float64), dist_reduce_fx="sum")
 
     def update(self, pred: torch.Tensor, target: torch.Tensor, semantic: torch.Tensor | None = None) -> None:
         if pred.ndim != 3:
             raise ValueError(f"SRGR.update expects (B, T, {3 * self.joints}) poses, got {tuple(pred.shape)}")
         for b in range(pred.shape[0]):
             sem = None if semantic is None else semantic[b]
-            self.hit_sum += srgr_hits(
+            self.numerator += srgr_hits(
                 pred[b], target[b], sem, self.threshold, self.normaliser, self.joints, self.mode
             )
-            self.joint_frames += pred.shape[1] * self.joints
-
-    def compute(self) -> torch.Tensor:
-        if self.joint_frames == 0:
-            raise ValueError("SRGR.compute called before any update")
-        return self.hit_sum / self.joint_frames
+            self.denominator += pred.shape[1] * self.joints  # joint-frames
