@@ -33,6 +33,8 @@ FUNCTION_COMMANDS: dict[str, tuple[str, str | dict[str, str]]] = {
     "ablate": ("train the variants of an ablation plan (hipkit ablate PLAN.yaml), write its results table",
                "hipkit.ablation.runner:ablate"),
     "evaluate": ("score a folder of generated motion against ground truth", "hipkit.evaluate:evaluate"),
+    "generate": ("speech (+ transcript, speaker, emotion) -> BVH, face JSON, npz and MP4 with a trained model",
+                 "hipkit.generate:generate"),
     "analyze": ("periodicity pictures of a motion file: Fig. 2 (Fourier bases) and Fig. 7 (PD phase manifold)",
                 "hipkit.analyze:analyze"),
 }
@@ -57,7 +59,8 @@ def usage() -> str:
 
 
 def main(argv: list[str] | None = None) -> None:
-    argv = list(sys.argv[1:] if argv is None else argv)
+    explicit = argv is not None
+    argv = list(argv) if explicit else sys.argv[1:]
     if not argv or argv[0] in ("-h", "--help"):
         print(usage())
         return
@@ -65,7 +68,7 @@ def main(argv: list[str] | None = None) -> None:
     if command in LIGHTNING_COMMANDS:
         from hipkit.lightning_cli import HipkitCLI
 
-        HipkitCLI(args=argv)
+        HipkitCLI(args=argv if explicit else None)  # None: LightningCLI reads sys.argv itself
         return
     if command not in FUNCTION_COMMANDS:
         sys.exit(f"hipkit: unknown command {command!r}\n\n{usage()}")

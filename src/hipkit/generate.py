@@ -1,0 +1,135 @@
+"""``hipkit generate``: a user's speech -> BVH motion, BEAT face JSON, one ``.npz`` and an MP4 preview.
+
+Steps: load the system of a ``hipkit fit`` run (``hipkit.generation.loading``), decode the audio to mono 16 kHz
+(``load_wave``), build per-frame conditions (``hipkit.generation.conditions``), run ``predict_step`` chunk by chunk
+with crossfaded joins (``hipkit.generation.inference``), then write everything with ``export_take`` into a staging
+folder next to ``out`` that is renamed into place only when every file is complete.
+
+Fidelity notes:
+- Frames: floor(duration * fps) (frame t covers [t, t + 1) / fps); audio features per chunk, not over the whole file.
+- BVH template: the first BVH of the run's corpus (``data.init_args.root`` of the run config, resolved from the
+  current folder) when it can be read, else ``beat_skeleton()`` (the embedded corpus' 75-joint hierarchy); the file
+  used is recorded in the ``.npz`` metadata (``skeleton``). Joints outside BEAT-141 are at rest, the root at its
+  OFFSET (the model predicts no root translation).
+- Silence is an error: a file whose peak amplitude is below -60 dBFS (1e-3) holds no speech to gesture to.
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from hipkit.audio.text import Vocabulary
+from hipkit.data.bvh_hierarchy import BvhSkeleton, parse_hierarchy
+from hipkit.data.synth.rest_pose import beat_skeleton
+from hipkit.data.wav import load_wave
+from hipkit.export.take import export_take
+from hipkit.generation.conditions import emotion_index, frame_words, speaker_index
+from hipkit.generation.inference import SAMPLE_RATE, Conditions, frame_count, predict_motion
+from hipkit.generation.loading import load_system
+
+SILENCE_PEAK = 1e-3  # -60 dBFS
+
+
+def template_skeleton(data_root: Path | None, speaker_ids: list[int]) -> tuple[BvhSkeleton, str]:
+    """(skeleton, where it came from): the corpus' first BVH header if readable, else ``beat_skeleton()``."""
+    if data_root is not None:
+        for speaker in speaker_ids:
+            for path in sorted((data_root / str(speaker)).glob("*.bvh"))[:1]:
+                try:
+                    with open(path, encoding="utf-8") as lines:
+                        return parse_hierarchy(lines, str(path))[0], str(path)
+                except (OSError, UnicodeDecodeError, ValueError):
+                    break
+    return beat_skeleton(), "beat_skeleton()"
+
+
+def check_audio(wave: np.ndarray, path: Path, fps: float) -> None:
+    """Reject audio shorter than one pose frame or silent (peak below ``SILENCE_PEAK``)."""
+    if frame_count(len(wave), fps) < 1:
+        raise ValueError(f"{path}: audio of {len(wave) / SAMPLE_RATE:.3f} s is shorter than one pose frame "
+                         f"({1 / fps:.3f} s at {fps:g} fps)")
+    peak = float(np.abs(wave).max())
+    if peak < SILENCE_PEAK:
+        raise ValueError(f"{path}: the audio is silent (peak amplitude {peak:.1e} < {SILENCE_PEAK:g}, i.e. -60 dBFS); "
+                         "give a recording of speech")
+
+
+def publish(staging: Path, out: Path) -> None:
+    """Move the complete files of ``staging`` into ``out`` (a rename when ``out`` is new or empty)."""
+    if not out.exists() or (out.is_dir() and not any(out.iterdir())):
+        if out.exists():
+            out.rmdir()
+        os.rename(staging, out)
+    else:
+        for item in staging.iterdir():
+            os.replace(item, out / item.name)
+        staging.rmdir()
+
+
+def generate(
+    ckpt: Path,
+    audio: Path,
+    out: Path,
+    text: Path | None = None,
+    textgrid: Path | None = None,
+    speaker: int | None = None,
+    emotion: str = "neutral",
+    video: bool = True,
+    chunk_seconds: float = 60.0,
+    overlap_seconds: float = 4.0,
+    config: Path | None = None,
+) -> dict[str, Path]:
+    """Generate gestures and face animation for a speech recording with a model trained by ``hipkit fit``.
+
+    Writes ``<audio stem>.bvh`` (full BEAT skeleton), ``.json`` (ARKit face, BEAT format, 60 fps), ``.npz``
+    (everything) and, with ``video``, ``.mp4`` (preview with the audio) into ``out``; returns {kind: path}.
+
+    Args:
+        ckpt: system checkpoint, e.g. runs/<name>/checkpoints/last.ckpt.
+        audio: speech recording (WAV, FLAC or MP3; any sample rate and channel count, any length).
+        out: output folder (created; files of the same names are replaced, nothing is written on failure).
+        text: plain-text transcript (words spread evenly over the clip).
+        textgrid: Praat TextGrid with a word tier (word timings); default: no transcript (PAD words).
+        speaker: BEAT speaker id the model was trained on (default: its first speaker).
+        emotion: neutral, happiness, anger, sadness, contempt, surprise, fear or disgust.
+        video: also render an MP4 preview with the audio track.
+        chunk_seconds: length of the chunks long audio is generated in (memory is bounded by one chunk).
+        overlap_seconds: overlap of consecutive chunks, crossfaded linearly.
+        config: the run's config.yaml (default: found next to or above ckpt).
+    """
+    ckpt, audio, out = Path(ckpt), Path(audio), Path(out)
+    emotion_class = emotion_index(emotion)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"{out}: exists and is not a folder; give a folder for the outputs")
+    if not 0 <= overlap_seconds < chunk_seconds:
+        raise ValueError(f"need 0 <= overlap_seconds < chunk_seconds, got {overlap_seconds} and {chunk_seconds}")
+    loaded = load_system(ckpt, config)
+    fps = float(loaded.data["pose_fps"])
+    speaker_class = speaker_index(speaker, loaded.data["speaker_ids"])
+    wave = load_wave(audio, SAMPLE_RATE)
+    check_audio(wave, audio, fps)
+    n_frames = frame_count(len(wave), fps)
+    words = frame_words(n_frames, fps, Vocabulary(loaded.data["vocab"]), text, textgrid)
+    motion = predict_motion(loaded, wave, Conditions(words, emotion_class, speaker_class),
+                            round(chunk_seconds * fps), round(overlap_seconds * fps))
+    template, template_source = template_skeleton(loaded.data_root, loaded.data["speaker_ids"])
+    metadata = {"checkpoint": str(ckpt), "audio": str(audio), "system": type(loaded.system).__name__,
+                "speaker": speaker_class + 1, "emotion": emotion.lower(), "skeleton": template_source,
+                "text": str(text or textgrid or "")}
+    out.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.partial-"))
+    try:
+        os.chmod(staging, 0o755)  # mkdtemp's 0o700 would become out's mode
+        written = export_take(staging, audio.stem, motion.pose_deg, fps, template, face=motion.face,
+                              face_names=loaded.data["face_names"] if motion.face is not None else None,
+                              audio=wave[: round(n_frames / fps * SAMPLE_RATE)], sample_rate=SAMPLE_RATE,
+                              metadata=metadata, video=video)
+        publish(staging, out)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    return {kind: out / path.name for kind, path in written.items()}
