@@ -37,6 +37,8 @@ class ToyStage(Component):
         if os.environ.get("TOY_FAIL_AT_STEP") == str(self.global_step):
             os.environ.pop("TOY_FAIL_AT_STEP")
             raise KeyboardInterrupt("simulated kill")
+        if not self.training:
+            raise AssertionError("a stage must train in train mode")
         x, _ = batch
         return (self.layer(x) - x).pow(2).mean()
 
@@ -52,6 +54,7 @@ class ToySystem(System):
         self.encoder = encoder
         self.head = torch.nn.Linear(encoder.layer.in_features, 1)
         self.lr = lr
+        self.freeze_stages()  # as HIP does: the stage arrives frozen and in eval mode
 
     def stages(self):
         return {"encoder": self.encoder}

@@ -113,7 +113,8 @@ class HipkitCLI(LightningCLI):
             self._report(self.trainer.test(model, datamodule=datamodule, verbose=False))
 
     def test(self, model: L.LightningModule, datamodule: L.LightningDataModule | None = None,
-             ckpt_path: str | None = None, **kwargs: Any) -> None:
+             ckpt_path: str | None = None, verbose: bool = True, **kwargs: Any) -> None:
+        """Test (stages first unless a checkpoint holding them is given) and print the metrics table."""
         if ckpt_path is None:
             self.prepare_stages()
         self._report(self.trainer.test(model, datamodule=datamodule, ckpt_path=ckpt_path, verbose=False, **kwargs))

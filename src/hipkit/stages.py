@@ -44,7 +44,7 @@ def ensure_stage(name: str, component: L.LightningModule, datamodule: L.Lightnin
         print(f"[stage {name}] reused {folder}", flush=True)
         return folder
     folder.mkdir(parents=True, exist_ok=True)
-    component.requires_grad_(True)  # a system may hold its stages frozen; training one alone needs gradients
+    component.requires_grad_(True).train()  # a system holds its stages frozen in eval mode; training needs both
     resume = folder / "last.ckpt"
     print(f"[stage {name}] training -> {folder}" + (" (resuming)" if resume.is_file() else ""), flush=True)
     start = time.perf_counter()

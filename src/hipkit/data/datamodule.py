@@ -19,6 +19,7 @@ from typing import Literal
 
 import lightning as L
 import numpy as np
+from lightning.pytorch.overrides.distributed import UnrepeatedDistributedSampler
 from torch.utils.data import DataLoader, Dataset
 
 from hipkit.audio.base import AudioEncoder
@@ -160,7 +161,15 @@ class BeatDataModule(L.LightningDataModule):
         return self._loader("val", self.batch_size, shuffle=False)
 
     def test_dataloader(self) -> DataLoader:
-        return self._loader("test", 1, shuffle=False)
+        """Whole files, one per batch. Under DDP each file is scored by exactly one process (Lightning's default
+        sampler would repeat files to even out the ranks and bias the metrics)."""
+        loader = self._loader("test", 1, shuffle=False)
+        trainer = self.trainer
+        if trainer is None or trainer.world_size == 1:
+            return loader
+        sampler = UnrepeatedDistributedSampler(loader.dataset, num_replicas=trainer.world_size,
+                                               rank=trainer.global_rank, shuffle=False)
+        return DataLoader(loader.dataset, batch_size=1, sampler=sampler, num_workers=self.num_workers)
 
     @property
     def stats(self) -> NormStats:
