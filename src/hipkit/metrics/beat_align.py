@@ -4,10 +4,10 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from hipkit.metrics.modes import check_mode
 from hipkit.metrics.onsets import beat_align_onsets, gahr, speed_minima
 from hipkit.metrics.ratio import SumRatio
 
-MODES = ("official", "corrected")
 OFFICIAL_GROUPS = ((36, 39),)  # 141[36:39] = RHandR2 (labelled "right wrist" for the raw 228 layout), quirk Q5
 WRIST_GROUPS = ((18, 21), (84, 87))  # RightHand, LeftHand in the 141 vector
 
@@ -33,8 +33,7 @@ def beat_align_score(
     Returns None when the audio slice has no onsets (the file then does not count).
     Euler-angle speed is kept in both modes: a ±180° wrap would show as a spike (quirk Q7, not corrected).
     """
-    if mode not in MODES:
-        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+    check_mode(mode)
     if pose.ndim != 2:
         raise ValueError(f"BeatAlign expects a (T, D) pose sequence, got shape {pose.shape}")
     groups = groups or (OFFICIAL_GROUPS if mode == "official" else WRIST_GROUPS)
@@ -82,8 +81,7 @@ class BeatAlign(SumRatio):
         **kwargs,
     ) -> None:
         super().__init__(**kwargs)
-        if mode not in MODES:
-            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        check_mode(mode)
         self.frame_weighted = frame_weighted
         self.settings = dict(
             fps=fps, sr=sr, sigma=sigma, order=order, t_start=t_start, t_end=t_end, mode=mode,

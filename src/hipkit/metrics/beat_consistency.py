@@ -4,10 +4,10 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from hipkit.metrics.modes import check_mode
 from hipkit.metrics.onsets import consistency_onsets, gahr, speed_minima
 from hipkit.metrics.ratio import SumRatio
 
-MODES = ("official", "corrected")
 UPPER_BODY = (3, 6, 9, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21)  # spine1-3, neck, collars, head, shoulders, elbows, wrists
 
 
@@ -38,8 +38,7 @@ def beat_consistency_score(
     (0.3 in [E24], 0.1 in [evt], quirk Q12). ``official`` checks the threshold at the slice index, i.e. ``trim``
     frames too early (quirk Q11); ``corrected`` at the frame itself. A joint with no beats scores 0.
     """
-    if mode not in MODES:
-        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+    check_mode(mode)
     if joints.ndim != 3 or joints.shape[-1] != 3 or mean_speed.shape != (joints.shape[1],):
         raise ValueError(
             f"BC expects joints (T, J, 3) and mean_speed (J,), got {joints.shape} and {mean_speed.shape}"
@@ -82,8 +81,7 @@ class BeatConsistency(SumRatio):
         **kwargs,
     ) -> None:
         super().__init__(**kwargs)
-        if mode not in MODES:
-            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        check_mode(mode)
         self.mean_speed = np.asarray(mean_speed, dtype=np.float64)
         self.settings = dict(fps=fps, sr=sr, sigma=sigma, order=order, threshold=threshold, trim=trim, mode=mode)
 

@@ -3,10 +3,9 @@ from __future__ import annotations
 
 import torch
 
+from hipkit.metrics.modes import check_mode
 from hipkit.metrics.ratio import SumRatio
 from hipkit.metrics.windows import beat_windows
-
-MODES = ("official", "corrected")
 
 
 def l1_deviation_sum(rows: torch.Tensor) -> torch.Tensor:
@@ -23,8 +22,7 @@ def l1_diversity_sums(
     ``official``: rows = all overlapping ``window``/``stride`` windows concatenated (N·34, 141), so frames count
     several times and frames after the last full window are dropped (quirk Q10). ``corrected``: every frame once.
     """
-    if mode not in MODES:
-        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+    check_mode(mode)
     rows = beat_windows(pose, window, stride).reshape(-1, pose.shape[-1]) if mode == "official" else pose
     return l1_deviation_sum(rows), rows.shape[0]
 
@@ -44,8 +42,7 @@ class L1Diversity(_L1Sum):
 
     def __init__(self, window: int = 34, stride: int = 10, mode: str = "official", **kwargs) -> None:
         super().__init__(**kwargs)
-        if mode not in MODES:
-            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        check_mode(mode)
         self.window, self.stride, self.mode = window, stride, mode
 
     def update(self, pose: torch.Tensor) -> None:

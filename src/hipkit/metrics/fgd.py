@@ -5,7 +5,8 @@ import torch
 from torch import nn
 from torchmetrics import Metric
 
-from hipkit.metrics.frechet import MODES, frechet_distance_from_statistics
+from hipkit.metrics.frechet import frechet_distance_from_statistics
+from hipkit.metrics.modes import check_mode
 from hipkit.metrics.windows import beat_windows
 
 
@@ -40,8 +41,7 @@ class FGD(Metric):
         **kwargs,
     ) -> None:
         super().__init__(**kwargs)
-        if mode not in MODES:
-            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        check_mode(mode)
         dim = getattr(encoder, "num_features", None)
         if not isinstance(dim, int):
             raise ValueError("the FGD encoder needs an int `num_features` attribute (its feature width)")

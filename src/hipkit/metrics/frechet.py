@@ -14,10 +14,11 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
+from hipkit.metrics.modes import check_mode
+
 OFFICIAL_EPS = 1e-6
 OFFICIAL_IMAG_TOL = 1e-3
 OFFICIAL_FAILURE_VALUE = 1e10
-MODES = ("official", "corrected")
 
 
 def feature_statistics(feats: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -58,8 +59,7 @@ def frechet_distance_from_statistics(
     mean_a: np.ndarray, cov_a: np.ndarray, mean_b: np.ndarray, cov_b: np.ndarray, mode: str = "official"
 ) -> float:
     """Fréchet distance of N(mean_a (D,), cov_a (D, D)) and N(mean_b, cov_b)."""
-    if mode not in MODES:
-        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+    check_mode(mode)
     mean_a, mean_b = np.asarray(mean_a, np.float64), np.asarray(mean_b, np.float64)
     cov_a, cov_b = np.asarray(cov_a, np.float64), np.asarray(cov_b, np.float64)
     if mean_a.shape != mean_b.shape or cov_a.shape != cov_b.shape or cov_a.shape != mean_a.shape * 2:

@@ -3,9 +3,8 @@ from __future__ import annotations
 
 import torch
 
+from hipkit.metrics.modes import check_mode
 from hipkit.metrics.ratio import SumRatio
-
-MODES = ("official", "corrected")
 
 
 def srgr_hits(
@@ -25,8 +24,7 @@ def srgr_hits(
     (0.165 = BEAT's "pre-calculated average" score, so rates can exceed 1); ``semantic=None`` gives the
     unweighted PCK (weight 1, no normaliser).
     """
-    if mode not in MODES:
-        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+    check_mode(mode)
     if pred.shape != target.shape or pred.ndim != 2 or pred.shape[1] != 3 * joints:
         raise ValueError(
             f"SRGR expects pred and target of shape (T, {3 * joints}) ({joints} joints x 3), "
@@ -56,8 +54,7 @@ class SRGR(SumRatio):
         self, threshold: float = 4.0, normaliser: float = 0.165, joints: int = 47, mode: str = "official", **kwargs
     ) -> None:
         super().__init__(**kwargs)
-        if mode not in MODES:
-            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        check_mode(mode)
         self.threshold, self.normaliser, self.joints, self.mode = threshold, normaliser, joints, mode
 
     def update(self, pred: torch.Tensor, target: torch.Tensor, semantic: torch.Tensor | None = None) -> None:
