@@ -2,7 +2,6 @@
 import numpy as np
 import pytest
 
-from hipkit.data import motion_rows
 from hipkit.data.bvh import BvhSkeleton, beat_frame_offset, extract_channels, read_bvh, write_bvh
 from hipkit.data.skeleton import BEAT141_CHANNELS, BEAT141_JOINTS, JOINTS, PARENTS
 
@@ -32,14 +31,6 @@ Frame Time: 0.008333
 1 2 3 4 5 6 7 8 9 10 11 12
 -1.5 -2 -3 -4 -5 -6 -7 -8 -9 -10 -11 1e-3
 """
-
-
-@pytest.fixture(params=["numba", "numpy"])
-def engine(request, monkeypatch):
-    """Run each test with the compiled row parser and with the NumPy fallback."""
-    if request.param == "numpy":
-        monkeypatch.setattr(motion_rows, "_numba_kernels", lambda: None)
-    return request.param
 
 
 def _write_text(tmp_path, text, name="file.bvh"):

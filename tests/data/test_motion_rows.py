@@ -2,18 +2,10 @@
 import numpy as np
 import pytest
 
-from hipkit.data import motion_rows
 from hipkit.data.motion_rows import RowValueError, parse_rows
 
 TOKENS = ["0", "-0.000000", "12.5", "+3", ".5", "5.", "-179.999999", "1e-3", "-2.5E+02", "123456789.1234567",
           "0.1234567890123456789", "nan", "inf", "7"]
-
-
-@pytest.fixture(params=["numba", "numpy"])
-def engine(request, monkeypatch):
-    if request.param == "numpy":
-        monkeypatch.setattr(motion_rows, "_numba_kernels", lambda: None)
-    return request.param
 
 
 def test_values_equal_python_float(engine):
