@@ -1,0 +1,92 @@
+"""Quality of a trained run on the embedded corpus, against reference baselines scored by the same evaluator.
+
+    python benchmarks/bench_quality.py --run runs/hip_full
+
+Prints, on the test split (whole files, BEAT's protocol):
+- FGD / SRGR / Diversity / BeatAlign / LAD / FAD of the run's model;
+- FGD of two references: a constant mean pose, and real training motion paired with the wrong (test) audio;
+- BeatAlign of the generated motion vs the same motion shifted in time against its audio;
+- LAD of the face generator vs a constant mean face.
+"""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import torch
+import yaml
+from jsonargparse import ArgumentParser
+
+from hipkit.generation.loading import load_system
+from hipkit.registry import load_plugins
+from hipkit.systems.evaluation import GestureEvaluation
+
+
+def build_datamodule(config_path: Path):
+    load_plugins()
+    import lightning as L
+
+    parser = ArgumentParser(exit_on_error=False)
+    parser.add_argument("--data", type=L.LightningDataModule)
+    data = yaml.safe_load(config_path.read_text())["data"]
+    dm = parser.instantiate_classes(parser.parse_object({"data": data})).data
+    dm.prepare_data()
+    dm.setup("fit")
+    dm.setup("test")
+    return dm
+
+
+def score(system, dm, make_output) -> dict[str, float]:
+    evaluation = GestureEvaluation(dm.stats, dm.face_names, system.fgd, beat_align=True, mode=system.metrics_mode)
+    for i, batch in enumerate(dm.test_dataloader()):
+        evaluation.update(make_output(i, batch), batch)
+    return evaluation.compute()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--run", type=Path, required=True, help="run folder with config.yaml and checkpoints/")
+    parser.add_argument("--shift", type=float, default=0.5, help="time shift (s) of the BeatAlign reference")
+    args = parser.parse_args()
+    loaded = load_system(args.run / "checkpoints" / "last.ckpt", args.run / "config.yaml")
+    system, dm = loaded.system, build_datamodule(args.run / "config.yaml")
+    train_tracks = dm.train_dataloader().dataset.tracks
+
+    @torch.no_grad()
+    def model(i, batch):
+        return system.predict_step(batch)
+
+    def mean_pose(i, batch):
+        return {"pose": torch.zeros_like(batch["pose"]), "face": torch.zeros_like(batch["face"])}
+
+    def wrong_audio(i, batch):  # a real training take (another speaker's, another time) tiled to the length
+        poses = torch.from_numpy(train_tracks[(7 * i) % len(train_tracks)].frames["pose"])
+        frames = batch["pose"].shape[1]
+        reps = -(-frames // len(poses))
+        return {"pose": poses.repeat(reps, 1)[:frames][None].float()}
+
+    shift = round(args.shift * dm.pose_fps)
+    outputs = {}
+
+    def shifted(i, batch):
+        pose = outputs[i]["pose"]
+        return {"pose": torch.cat([pose[:, :1].expand(-1, shift, -1), pose[:, :-shift]], dim=1)}
+
+    def cached_model(i, batch):
+        outputs[i] = model(i, batch)
+        return outputs[i]
+
+    rows = {
+        type(system).__name__: score(system, dm, cached_model),
+        "mean pose": score(system, dm, mean_pose),
+        "real motion, wrong audio": score(system, dm, wrong_audio),
+        f"generated, shifted {args.shift:g} s": score(system, dm, shifted),
+    }
+    names = sorted({k for r in rows.values() for k in r})
+    print(f"{'':28s}" + "".join(f"{n:>11s}" for n in names))
+    for label, values in rows.items():
+        print(f"{label:28s}" + "".join(f"{values[n]:11.4f}" if n in values else f"{'-':>11s}" for n in names))
+
+
+if __name__ == "__main__":
+    main()
