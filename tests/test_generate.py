@@ -15,7 +15,7 @@ from hipkit.data.synth.styles import EMOTIONS
 from hipkit.export.bundle import GestureBundle
 from hipkit.export.render import probe_video
 from hipkit.generate import generate
-from hipkit.generation.chunking import Crossfade, chunk_spans
+from hipkit.generation.chunking import chunk_spans
 from hipkit.generation.inference import Conditions, frame_count, predict_motion
 from hipkit.generation.loading import load_system
 
