@@ -1,0 +1,35 @@
+# CaMN (BEAT's Cascaded Motion Network; HIP Tab. 1 and Tab. 4 "CAMN"), the released-config behaviour: the Huber
+# reconstruction loss only (BEAT's no_adv_epoch 200 > its 100 epochs). For the author-stated recipe (PantoMatrix #14)
+# set model.init_args.adversarial_from_epoch: 40 (with 100 epochs) and keep the discriminator below.
+# hipkit fit --config recipes/camn.yaml trains the FGD stage (shared with every recipe), then CaMN, then tests.
+# CPU sizes: BiLSTMs hidden 128 x 2 layers and text TCN width 128 (BEAT: 256 x 4 and 256; lr 5e-4 at batch 256),
+# so that training fits in about 5 minutes on 2 CPU cores on the embedded corpus; for BEAT use the class defaults
+# (hidden 256, layers 4, text_hidden 256), vocab_size 5793, batch_size 256 and max_epochs 100.
+seed_everything: 0
+trainer:
+  max_epochs: 8
+  log_every_n_steps: 5
+stages:
+  fgd: {max_epochs: 30, log_every_n_steps: 5}
+model:
+  class_path: CaMN
+  init_args:
+    vocab_size: 512
+    face_dim: 51
+    hidden: 128
+    layers: 2
+    text_hidden: 128
+    adversarial_from_epoch: null
+    optimizer:
+      class_path: torch.optim.Adam
+      init_args: {lr: 5.0e-4, betas: [0.5, 0.999]}   # BEAT's lr at batch 256 (2.5e-4 x 256 / 128), kept at 64
+    discriminator:
+      class_path: ConvDiscriminator
+    fgd:
+      class_path: FGDAutoencoder
+data:
+  class_path: BeatDataModule
+  init_args:
+    root: data/embedded   # the embedded corpus, synthesised when absent; a BEAT v0.2.1 folder works too
+    cache_dir: data/cache
+    batch_size: 64

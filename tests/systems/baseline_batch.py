@@ -1,0 +1,26 @@
+"""Tiny random batches in the DataModule's contract (docs/ARCHITECTURE.md), with raw audio, for the baseline tests."""
+import torch
+
+from hipkit.data.windows import audio_length
+
+A, V, F = 6, 20, 5  # audio feature width, vocabulary, blendshapes
+
+
+def random_batch(b: int = 2, t: int = 12, seed: int = 0) -> dict:
+    g = torch.Generator().manual_seed(seed)
+    return {
+        "pose": torch.randn(b, t, 141, generator=g), "positions": 10 * torch.randn(b, t, 47, 3, generator=g),
+        "face": torch.randn(b, t, F, generator=g), "audio": 0.1 * torch.randn(b, audio_length(t), generator=g),
+        "audio_features": torch.randn(b, t, A, generator=g), "word": torch.randint(0, V, (b, t), generator=g),
+        "emotion": torch.randint(0, 8, (b, t), generator=g), "semantic": torch.rand(b, t, generator=g),
+        "speaker": torch.randint(0, 30, (b,), generator=g),
+    }
+
+
+def batches(n: int, b: int = 2, t: int = 34) -> list[dict]:
+    """``n`` distinct single-item lists for a DataLoader (collate stacks them into batches of ``b``)."""
+    items = []
+    for i in range(n):
+        batch = random_batch(b, t, seed=i)
+        items += [{k: v[j] for k, v in batch.items()} for j in range(b)]
+    return items

@@ -1,0 +1,135 @@
+import lightning as L
+import pytest
+import torch
+from baseline_batch import V, batches, random_batch
+from torch.utils.data import DataLoader
+
+from hipkit.components.discriminator import ConvDiscriminator
+from hipkit.components.enhancer import PeriodicEnhancer
+from hipkit.components.periodicity import PeriodicityDisentanglement
+from hipkit.systems.camn import CaMN, semantic_huber
+
+SMALL = dict(face_dim=5, word_dim=4, hidden=8, layers=2, audio_dim=8, text_dim=8, face_feature_dim=4, label_dim=2,
+             text_hidden=8, dropout=0.0)
+FEATURES = 142 + 2 * 2 + 8 + 8 + 4  # pre_seq + speaker + emotion + text + fused audio + fused face
+
+
+def make_camn(periodic=False, seed=0, **kwargs):
+    torch.manual_seed(seed)
+    parts = {}
+    if periodic:
+        parts = dict(pd=PeriodicityDisentanglement(channels=3, window=9, hidden=8),
+                     enhancer=PeriodicEnhancer(FEATURES, channels=3, lstm_hidden=8, experts=2, gate_hidden=8,
+                                               expert_hidden=8))
+    return CaMN(V, **SMALL, **parts, **kwargs)
+
+
+def test_outputs_and_feature_width():
+    model, batch = make_camn(), random_batch()
+    assert model.feature_dim == FEATURES and model.features(batch).shape == (2, 12, FEATURES)
+    out = model.predict_step(batch)
+    assert set(out) == {"pose"} and out["pose"].shape == (2, 12, 141)
+    assert set(model.losses(batch, model(batch))) == {"loss", "reconstruction"}
+
+
+def test_semantic_huber_by_hand():
+    prediction = torch.tensor([[[0.0], [0.2]]])
+    target = torch.tensor([[[0.04], [0.0]]])
+    semantic = torch.tensor([[0.5, 1.0]])
+    # weighted errors 0.06 (quadratic: 0.5 * 0.06^2 / 0.1 = 0.018) and 0.4 (linear: 0.4 - 0.05 = 0.35)
+    torch.testing.assert_close(semantic_huber(prediction, target, semantic), torch.tensor((0.018 + 0.35) / 2))
+
+
+def test_reconstruction_is_weighted_by_one_plus_semantic():
+    model, batch = make_camn(), random_batch()
+    batch["semantic"] = torch.zeros(2, 12)
+    batch["semantic"][:, 6:] = 1.0
+    # offset 0.3 -> weighted 0.3 (0.25) on sem 0 frames and 0.6 (0.55) on sem 1 frames: mean 0.4, x 500
+    losses = model.losses(batch, {"pose": batch["pose"] + 0.3})
+    torch.testing.assert_close(losses["loss"], torch.tensor(200.0))
+
+
+def test_only_the_seed_frames_of_the_ground_truth_reach_the_output():
+    model, batch = make_camn().eval(), random_batch()
+    with torch.no_grad():
+        reference = model(batch)["pose"]
+        later = {**batch, "pose": batch["pose"].clone()}
+        later["pose"][:, 4:] = 0.0
+        assert torch.equal(model(later)["pose"], reference)
+        seed = {**batch, "pose": batch["pose"].clone()}
+        seed["pose"][:, 3] += 1.0
+        assert not torch.allclose(model(seed)["pose"], reference)
+
+
+class _Recorder(L.Callback):
+    def __init__(self):
+        self.discriminator, self.logged = [], []
+
+    def on_train_epoch_end(self, trainer, module):
+        self.discriminator.append([p.detach().clone() for p in module.discriminator.parameters()])
+        self.logged.append(set(trainer.callback_metrics))
+
+
+def _fit(model, epochs=2):
+    recorder = _Recorder()
+    trainer = L.Trainer(max_epochs=epochs, logger=False, enable_checkpointing=False, enable_progress_bar=False,
+                        enable_model_summary=False, callbacks=[recorder])
+    trainer.fit(model, DataLoader(batches(2, b=2, t=34), batch_size=2))
+    return recorder
+
+
+def _same(a, b):
+    return all(torch.equal(x, y) for x, y in zip(a, b))
+
+
+def test_adversarial_training_starts_at_the_given_epoch():
+    model = make_camn(discriminator=ConvDiscriminator(hidden=4, layers=1, dropout=0.0), adversarial_from_epoch=1)
+    start = [p.detach().clone() for p in model.discriminator.parameters()]
+    recorder = _fit(model)
+    assert _same(recorder.discriminator[0], start) and "train/discriminator" not in recorder.logged[0]
+    assert not _same(recorder.discriminator[1], start)
+    assert {"train/discriminator", "train/generator_adversarial"} <= recorder.logged[1]
+
+
+def test_reconstruction_only_leaves_the_discriminator_alone():
+    model = make_camn(discriminator=ConvDiscriminator(hidden=4, layers=1, dropout=0.0), adversarial_from_epoch=None)
+    start = [p.detach().clone() for p in model.discriminator.parameters()]
+    assert len(model.configure_optimizers()) == 1
+    recorder = _fit(model)
+    assert _same(recorder.discriminator[-1], start) and "train/generator_adversarial" not in recorder.logged[-1]
+
+
+def test_adversarial_needs_a_discriminator():
+    with pytest.raises(ValueError, match="needs a discriminator"):
+        make_camn(adversarial_from_epoch=3)
+
+
+def test_camn_pd_freezes_the_pd_and_trains_the_enhancer():
+    model, batch = make_camn(periodic=True), random_batch()
+    assert set(model.stages()) == {"pd"}
+    model.train()
+    assert not model.pd.training and model.enhancer.training
+    out = model(batch)
+    losses = model.losses(batch, out)
+    expected = model.enhancer.loss(out["phase"], model.pd.sequence_parameters(batch, "clip"))
+    torch.testing.assert_close(losses["parameters"], expected)
+    torch.testing.assert_close(losses["loss"], losses["reconstruction"] + losses["parameters"])
+    losses["loss"].backward()
+    assert all(not p.requires_grad and p.grad is None for p in model.pd.parameters())
+    assert sum(p.grad.abs().sum() for p in model.enhancer.parameters()) > 0
+    optimised = {id(p) for p in model.configure_optimizers()[0].param_groups[0]["params"]}
+    assert optimised.isdisjoint({id(p) for p in model.pd.parameters()})
+    assert {id(p) for p in model.enhancer.parameters()} <= optimised
+
+
+def test_camn_pd_adds_exactly_the_enhancer_and_pd():
+    names = lambda m: {n.split(".")[0] for n, _ in m.named_parameters()}  # noqa: E731
+    assert names(make_camn(periodic=True)) - names(make_camn()) == {"pd", "enhancer"}
+
+
+def test_enhancer_width_must_match_the_fused_features():
+    with pytest.raises(ValueError, match=f"feature width {FEATURES}"):
+        CaMN(V, **SMALL, pd=PeriodicityDisentanglement(channels=3, window=9, hidden=8),
+             enhancer=PeriodicEnhancer(FEATURES + 1, channels=3))
+    with pytest.raises(ValueError, match="both pd and enhancer"):
+        CaMN(V, **SMALL, pd=PeriodicityDisentanglement(channels=3, window=9, hidden=8))
