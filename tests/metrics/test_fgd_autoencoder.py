@@ -69,3 +69,16 @@ def test_optimizer_and_training_step():
     loss.backward()
     assert loss.item() == pytest.approx(model.reconstruction_loss(model(pose), pose).item(), rel=1e-5)
     assert model.encoder.net[0][0].weight.grad is not None
+
+
+def test_official_weights_from_a_recipe_are_loaded_and_not_trained_as_a_stage(tmp_path):
+    from hipkit.systems.base import System
+
+    torch.manual_seed(1)
+    source = FGDAutoencoder()
+    path = tmp_path / "ae_300.bin"
+    torch.save({"model_state": official_layout(source)}, path)
+    system = System(fgd=FGDAutoencoder(official_weights=path))
+    assert torch.equal(system.fgd.encoder.fc_mu.weight, source.encoder.fc_mu.weight)
+    assert system.stage_checkpoints == {"fgd": path}
+    assert System(fgd=FGDAutoencoder()).stage_checkpoints == {}

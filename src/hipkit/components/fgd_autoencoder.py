@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import os
 
+from pathlib import Path
+
 import torch
 from torch import nn
 
@@ -85,6 +87,7 @@ class FGDAutoencoder(Component):
         loss_reduction: str = "batch_sum",
         velocity_weight: float = 0.1,
         lr: float = 2.4e-4,
+        official_weights: Path | None = None,
     ) -> None:
         super().__init__()
         if loss_reduction not in ("batch_sum", "mean"):
@@ -94,6 +97,9 @@ class FGDAutoencoder(Component):
         self.num_features = features
         self.encoder = PoseEncoderConv(pose_dim, features, fc_slope)
         self.decoder = PoseDecoderConv(pose_dim, features, fc_slope)
+        self.official_weights = official_weights  # e.g. BEAT's ae_300.bin: then it is not trained as a stage
+        if official_weights is not None:
+            self.load_official(official_weights)
 
     def encode(self, pose: torch.Tensor) -> torch.Tensor:
         """pose (B, 34, 141) normalised -> features (B, 300)."""

@@ -39,6 +39,8 @@ class System(L.LightningModule):
         self.fgd, self.metrics_mode = fgd, metrics_mode
         self.evaluations: nn.ModuleDict | None = None
         self.stage_checkpoints: dict[str, Path] = {}  # stages whose weights the user gave (not trained by fit)
+        if fgd is not None and fgd.official_weights is not None:
+            self.stage_checkpoints["fgd"] = Path(fgd.official_weights)
         self.data_info: dict | None = None  # set from the DataModule in setup, saved in checkpoints
 
     def stages(self) -> dict[str, L.LightningModule]:
