@@ -1,8 +1,8 @@
 """Benchmark (not a test): one training step of each baseline vs a 1-layer LSTM(256) step, interleaved.
 
-Run: ``python benchmarks/bench_baselines_step.py [batch=256] [repeats=3] [sizes=default|recipe]``.
-``default`` = the systems' constructor defaults (CaMN = BEAT's sizes); ``recipe`` = the widths the CPU recipes in
-recipes/ use. Steps are interleaved (LSTM, system, LSTM, ...) and min / median wall times reported, so that load from
+Run: ``python benchmarks/bench_baselines_step.py [batch=256] [repeats=3] [sizes=default|recipe] [systems=CaMN]``
+(``systems`` comma-separated among CaMN, Trimodal, S2G, Habibie, or ``all``). ``default`` = the constructor defaults
+(CaMN = BEAT's sizes); ``recipe`` = the widths the CPU recipes in recipes/ use. Steps are interleaved (LSTM, system, LSTM, ...) and min / median wall times reported, so that load from
 other processes on the shared cores affects both alike. T = 34 frames, 36266 audio samples, 42 audio features.
 """
 import statistics
@@ -23,10 +23,11 @@ torch.set_num_threads(2)
 B = int(sys.argv[1]) if len(sys.argv) > 1 else 256
 REPEATS = int(sys.argv[2]) if len(sys.argv) > 2 else 3
 SIZES = sys.argv[3] if len(sys.argv) > 3 else "default"
+WANTED = sys.argv[4] if len(sys.argv) > 4 else "CaMN"
 T, S, DA, V = 34, 36266, 42, 512
 RECIPE = {  # keep in step with recipes/*.yaml
-    "CaMN": dict(hidden=128, layers=2, text_hidden=128),
-    "Trimodal": dict(hidden=128, layers=2, text_hidden=128),
+    "CaMN": dict(hidden=128, layers=2, text_hidden=128, audio_channels=8),
+    "Trimodal": dict(hidden=128, layers=2, text_hidden=128, audio_channels=8),
     "S2G": dict(width=128, depth=3),
     "Habibie": dict(width=128, layers=4),
 }
@@ -40,13 +41,13 @@ def sizes(name: str) -> dict:
     return RECIPE[name] if SIZES == "recipe" else {}
 
 
-systems = {
-    "CaMN": CaMN(V, **sizes("CaMN")),
-    "Trimodal": Trimodal(V, adversarial_from_epoch=None, **sizes("Trimodal")),
-    "S2G": S2G(DA, **sizes("S2G")),
-    "Habibie": Habibie(DA, discriminator=ConvDiscriminator(condition_dim=DA), adversarial_from_epoch=None,
-                       **sizes("Habibie")),
+builders = {
+    "CaMN": lambda: CaMN(V, **sizes("CaMN")),
+    "Trimodal": lambda: Trimodal(V, adversarial_from_epoch=None, **sizes("Trimodal")),
+    "S2G": lambda: S2G(DA, **sizes("S2G")),
+    "Habibie": lambda: Habibie(DA, discriminator=ConvDiscriminator(condition_dim=DA), **sizes("Habibie")),
 }
+names = list(builders) if WANTED == "all" else WANTED.split(",")
 lstm, head = torch.nn.LSTM(DA, 256, batch_first=True), torch.nn.Linear(256, 141)
 lstm_opt = torch.optim.Adam([*lstm.parameters(), *head.parameters()])
 
@@ -65,9 +66,9 @@ def system_step(model, opt):
     return step
 
 
-print(f"batch {B} x {T}, sizes={SIZES}, {torch.get_num_threads()} threads")
-for name, model in systems.items():
-    model.train()
+print(f"batch {B} x {T}, sizes={SIZES}, {torch.get_num_threads()} threads", flush=True)
+for name in names:
+    model = builders[name]().train()
     step = system_step(model, model.configure_optimizers()[0])
     times = {"LSTM(256)": [], name: []}
     step(), lstm_step()
@@ -79,4 +80,4 @@ for name, model in systems.items():
     params = sum(p.numel() for p in model.generator_parameters()) / 1e6
     lstm_min, own_min = min(times["LSTM(256)"]), min(times[name])
     print(f"{name:9s} {params:6.2f} M params: step min {own_min:.3f} s, median {statistics.median(times[name]):.3f} s"
-          f" | LSTM(256) min {lstm_min:.3f} s | ratio (min) {own_min / lstm_min:.1f}")
+          f" | LSTM(256) min {lstm_min:.3f} s | ratio (min) {own_min / lstm_min:.1f}", flush=True)

@@ -2,12 +2,12 @@
 # reconstruction loss only (BEAT's no_adv_epoch 200 > its 100 epochs). For the author-stated recipe (PantoMatrix #14)
 # set model.init_args.adversarial_from_epoch: 40 (with 100 epochs) and keep the discriminator below.
 # hipkit fit --config recipes/camn.yaml trains the FGD stage (shared with every recipe), then CaMN, then tests.
-# CPU sizes: BiLSTMs hidden 128 x 2 layers and text TCN width 128 (BEAT: 256 x 4 and 256; lr 5e-4 at batch 256),
-# so that training fits in about 5 minutes on 2 CPU cores on the embedded corpus; for BEAT use the class defaults
-# (hidden 256, layers 4, text_hidden 256), vocab_size 5793, batch_size 256 and max_epochs 100.
+# CPU sizes: BiLSTMs hidden 128 x 2 layers, text TCN width 128, waveform encoder width 8 (BEAT: 256 x 4, 256, 32)
+# and 4 epochs of ~12 steps (a step took 5-10 s at batch 64 on 2 shared CPU cores), so that training fits in about
+# 5 minutes on the embedded corpus; for BEAT use the class defaults, vocab_size 5793, batch_size 256, 100 epochs.
 seed_everything: 0
 trainer:
-  max_epochs: 8
+  max_epochs: 4
   log_every_n_steps: 5
 stages:
   fgd: {max_epochs: 30, log_every_n_steps: 5}
@@ -19,6 +19,7 @@ model:
     hidden: 128
     layers: 2
     text_hidden: 128
+    audio_channels: 8   # waveform encoder width (BEAT: 32): its backward dominates the CPU step
     adversarial_from_epoch: null
     optimizer:
       class_path: torch.optim.Adam

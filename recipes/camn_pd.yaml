@@ -4,7 +4,7 @@
 # recipes/hip_full.yaml's, so the stage cache (runs/.stages) trains the PD once for both.
 seed_everything: 0
 trainer:
-  max_epochs: 8
+  max_epochs: 4
   log_every_n_steps: 5
 stages:
   fgd: {max_epochs: 30, log_every_n_steps: 5}
@@ -17,6 +17,7 @@ model:
     hidden: 128
     layers: 2
     text_hidden: 128
+    audio_channels: 8   # waveform encoder width (BEAT: 32): its backward dominates the CPU step
     adversarial_from_epoch: null
     optimizer:
       class_path: torch.optim.Adam

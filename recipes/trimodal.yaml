@@ -1,11 +1,11 @@
 # Trimodal (Yoon et al. 2020; HIP Tab. 1): waveform + text TCN + speaker style VAE + seed poses -> BiGRU -> 141.
 # Losses and weights of BEAT's official config: Huber x500, KLD 0.1, diversity 0.01, adversarial 0.5 from epoch 10
-# (scaled here to epoch 4 of 8: the same share of training without the GAN term as BEAT's 10 of its epochs is not
-# known; set adversarial_from_epoch: null for reconstruction only). CPU sizes: GRU hidden 128 x 2 layers, text TCN
-# width 128 (about 5 minutes on 2 CPU cores on the embedded corpus); for BEAT use the defaults (256 x 4).
+# (here from epoch 2 of 4, a guess for a short CPU run; set adversarial_from_epoch: null for reconstruction only).
+# CPU sizes: GRU hidden 128 x 2 layers, text TCN width 128, waveform encoder width 8 (about 5 minutes on 2 CPU cores
+# on the embedded corpus: ~12 steps per epoch of 5-7 s); for BEAT use the defaults (256 x 4, 256, 32).
 seed_everything: 0
 trainer:
-  max_epochs: 8
+  max_epochs: 4
   log_every_n_steps: 5
 stages:
   fgd: {max_epochs: 30, log_every_n_steps: 5}
@@ -16,7 +16,8 @@ model:
     hidden: 128
     layers: 2
     text_hidden: 128
-    adversarial_from_epoch: 4
+    audio_channels: 8   # waveform encoder width (BEAT: 32): its backward dominates the CPU step
+    adversarial_from_epoch: 2
     adversarial_weight: 0.5
     optimizer:
       class_path: torch.optim.Adam

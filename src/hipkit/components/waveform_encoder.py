@@ -3,15 +3,17 @@
 waveform (B, S) -> six ``ResidualBlock1d`` (total stride 1080) -> (B, T', out_dim), T' = 34 for BEAT's 36266-sample
 window of 34 frames. ``match_frames`` then repeats the last frame (or crops) to the pose length T, as BEAT does.
 
-| block | channels | kernel | stride | padding | shortcut conv |
+| block | channels (BEAT: c = 32) | kernel | stride | padding | shortcut conv |
 |---|---|---|---|---|---|
-| 1 | 1 -> 32 | 15 | 5 | 1600 | yes |
-| 2 | 32 -> 32 | 15 | 6 | 0 | yes |
-| 3 | 32 -> 32 | 15 | 1 | 7 | no |
-| 4 | 32 -> 64 | 15 | 6 | 0 | yes |
-| 5 | 64 -> 64 | 15 | 1 | 7 | no |
-| 6 | 64 -> out_dim | 15 | 6 | 0 | yes |
+| 1 | 1 -> c | 15 | 5 | 1600 | yes |
+| 2 | c -> c | 15 | 6 | 0 | yes |
+| 3 | c -> c | 15 | 1 | 7 | no |
+| 4 | c -> 2c | 15 | 6 | 0 | yes |
+| 5 | 2c -> 2c | 15 | 1 | 7 | no |
+| 6 | 2c -> out_dim | 15 | 6 | 0 | yes |
 
+Cost: this encoder dominates CaMN's CPU step (its backward over the 7891-sample first stage: ~20 s at batch 64 with
+c = 32 on 2 loaded cores); ``channels`` < 32 is hipkit's CPU knob, not BEAT's.
 Fidelity note: 16000 / 15 = 1066.7 samples per pose frame but the stride is 1080, so on a whole file (test, B = 1)
 the encoder yields ~1.2 % fewer frames than the pose and the last ones are repeated (BEAT's behaviour, kept).
 """
@@ -22,8 +24,8 @@ from torch import nn
 
 from hipkit.components.base import Component
 
-_WAV_BLOCKS = ((1, 32, 5, 1600, True), (32, 32, 6, 0, True), (32, 32, 1, 7, False), (32, 64, 6, 0, True),
-               (64, 64, 1, 7, False))
+# (in, out) as multiples of ``channels`` (BEAT: 32; 0 = the waveform's one channel), stride, padding, shortcut conv
+_WAV_BLOCKS = ((0, 1, 5, 1600, True), (1, 1, 6, 0, True), (1, 1, 1, 7, False), (1, 2, 6, 0, True), (2, 2, 1, 7, False))
 
 
 class ResidualBlock1d(nn.Module):
@@ -67,11 +69,11 @@ class WaveformEncoder(Component):
 
     STRIDE = 1080
 
-    def __init__(self, out_dim: int = 128) -> None:
+    def __init__(self, out_dim: int = 128, channels: int = 32) -> None:
         super().__init__()
         self.out_dim = out_dim
-        blocks = [ResidualBlock1d(a, b, 15, s, p, ds) for a, b, s, p, ds in _WAV_BLOCKS]
-        self.blocks = nn.Sequential(*blocks, ResidualBlock1d(64, out_dim, 15, 6, 0, True))
+        blocks = [ResidualBlock1d(max(a * channels, 1), b * channels, 15, s, p, ds) for a, b, s, p, ds in _WAV_BLOCKS]
+        self.blocks = nn.Sequential(*blocks, ResidualBlock1d(2 * channels, out_dim, 15, 6, 0, True))
         self.register_buffer("mean", torch.zeros(()))
         self.register_buffer("std", torch.ones(()))
 

@@ -70,6 +70,7 @@ class CaMN(BaselineSystem):
         layers: int = 4,
         dropout: float = 0.3,
         audio_dim: int = 128,
+        audio_channels: int = 32,
         text_dim: int = 128,
         face_feature_dim: int = 32,
         label_dim: int = 8,
@@ -103,7 +104,7 @@ class CaMN(BaselineSystem):
             raise ValueError(f"pd_targets must be 'clip' or 'sliding', got {pd_targets!r}")
         self.pre_frames, self.reconstruction_weight = pre_frames, reconstruction_weight
         self.parameter_weight, self.pd_targets = parameter_weight, pd_targets
-        self.audio = WaveformEncoder(audio_dim)
+        self.audio = WaveformEncoder(audio_dim, audio_channels)
         self.text = TextEncoderTCN(vocab_size, word_dim, text_hidden, out_dim=text_dim)
         self.face_encoder = FaceEncoder(face_dim, out_dim=face_feature_dim)
         self.speaker = SpeakerEncoder(speakers, label_dim)

@@ -61,6 +61,7 @@ class Trimodal(BaselineSystem):
         layers: int = 4,
         dropout: float = 0.3,
         audio_dim: int = 128,
+        audio_channels: int = 32,
         text_dim: int = 128,
         text_hidden: int = 256,
         pre_frames: int = 4,
@@ -80,7 +81,7 @@ class Trimodal(BaselineSystem):
         self.save_hyperparameters(ignore=["discriminator", "fgd", "optimizer"])
         self.pre_frames, self.reconstruction_weight = pre_frames, reconstruction_weight
         self.kld_weight, self.diversity_weight = kld_weight, diversity_weight
-        self.audio = WaveformEncoder(audio_dim)
+        self.audio = WaveformEncoder(audio_dim, audio_channels)
         self.text = TextEncoderTCN(vocab_size, word_dim, text_hidden, out_dim=text_dim)
         self.speaker = SpeakerEncoder(speakers, style_dim)
         self.style_mu, self.style_logvar = nn.Linear(style_dim, style_dim), nn.Linear(style_dim, style_dim)
