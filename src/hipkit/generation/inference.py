@@ -6,7 +6,9 @@ per chunk, so memory stays bounded; the encoder's edge effects fall inside the c
 ``emotion`` (1, L), ``speaker`` (1,), and ``audio`` (1, S) the chunk's raw 16 kHz samples, zero-padded to BEAT's
 window length ``floor(L / fps * 16000)`` (for CaMN-like systems). No ground-truth key (pose, positions, face,
 semantic) is given: a system that reads one in ``predict_step`` fails with an error naming the key.
-Outputs are crossfaded (``Crossfade``) and de-normalised with the checkpoint's statistics.
+Outputs are crossfaded (``Crossfade``) and de-normalised with the checkpoint's statistics. The next chunk's
+batch (its audio features) is computed in a worker thread while the model runs on the current one (``PREFETCH``
+chunks ahead), so at most PREFETCH + 1 chunks are in memory besides the (T, 141) / (T, F) outputs.
 """
 from __future__ import annotations
 
@@ -22,7 +24,7 @@ from hipkit.generation.chunking import Crossfade, chunk_spans
 from hipkit.generation.loading import LoadedSystem
 
 SAMPLE_RATE = 16000
-PREFETCH = 2  # chunk batches (audio features) computed ahead in worker threads, overlapping the model's forward
+PREFETCH = 1  # chunk batches (audio features) computed ahead in a worker thread while the model runs
 
 
 @dataclass
