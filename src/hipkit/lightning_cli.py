@@ -8,7 +8,6 @@
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +16,7 @@ from lightning.pytorch.callbacks import Callback, ModelCheckpoint
 from lightning.pytorch.cli import LightningArgumentParser, LightningCLI
 
 from hipkit import runs, stages
+from hipkit.atomic import atomic_write_text
 from hipkit.registry import load_plugins
 from hipkit.systems.base import System
 
@@ -125,7 +125,5 @@ class HipkitCLI(LightningCLI):
             return
         print(format_metrics(results), flush=True)
         metrics = {k: float(v) for result in results for k, v in result.items()}
-        path = runs.run_dir(self.run_name) / "test_metrics.json"
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.with_suffix(".tmp").write_text(json.dumps(metrics, indent=2, sort_keys=True))
-        os.replace(path.with_suffix(".tmp"), path)
+        atomic_write_text(runs.run_dir(self.run_name) / "test_metrics.json",
+                          json.dumps(metrics, indent=2, sort_keys=True))
