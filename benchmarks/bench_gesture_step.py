@@ -1,6 +1,6 @@
 """Benchmark (not a test): one HIP gesture-stage training step (batch 256 x 34, default sizes) vs a 1-layer LSTM(256).
 
-Run: ``python tests/systems/hip_step_benchmark.py [audio_dim=64] [repeats=7]``. Steps are interleaved (LSTM, HIP, ...)
+Run: ``python benchmarks/bench_gesture_step.py [audio_dim=64] [repeats=7]``. Steps are interleaved (LSTM, HIP, ...)
 and min / median wall times reported, so that load from other processes on shared cores affects both alike.
 """
 import statistics

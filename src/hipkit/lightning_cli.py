@@ -8,6 +8,7 @@
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 from typing import Any
 
@@ -108,7 +109,9 @@ class HipkitCLI(LightningCLI):
             print(f"[fit] resuming from {last}", flush=True)
             ckpt_path = str(last)
         print(f"[fit] {type(model).__name__} -> {runs.run_dir(self.run_name)}", flush=True)
+        start = time.perf_counter()
         self.trainer.fit(model, datamodule=datamodule, ckpt_path=ckpt_path, **kwargs)
+        print(f"[fit] {type(model).__name__} done in {time.perf_counter() - start:.1f} s", flush=True)
         if type(model).test_step is not L.LightningModule.test_step:
             self._report(self.trainer.test(model, datamodule=datamodule, verbose=False))
 
