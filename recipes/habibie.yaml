@@ -6,7 +6,7 @@ trainer:
   max_epochs: 20
   log_every_n_steps: 5
 stages:
-  fgd: {max_epochs: 30, log_every_n_steps: 5}
+  fgd: {max_epochs: 15, log_every_n_steps: 5}
 model:
   class_path: Habibie
   init_args:

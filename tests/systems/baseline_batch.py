@@ -24,3 +24,15 @@ def batches(n: int, b: int = 2, t: int = 34) -> list[dict]:
         batch = random_batch(b, t, seed=i)
         items += [{k: v[j] for k, v in batch.items()} for j in range(b)]
     return items
+
+
+def recipe_cli(name: str, tmp, *extra: str):
+    """``recipes/<name>.yaml`` parsed and instantiated (``run=False``) with the data under ``tmp``."""
+    from pathlib import Path
+
+    from hipkit.lightning_cli import HipkitCLI
+
+    recipe = Path(__file__).resolve().parents[2] / "recipes" / f"{name}.yaml"
+    return HipkitCLI(args=["--config", str(recipe), "--data.init_args.root", str(tmp / "corpus"),
+                           "--data.init_args.cache_dir", str(tmp / "cache"), "--data.init_args.synth_minutes", "0.3",
+                           *extra], run=False)

@@ -1,7 +1,9 @@
+from pathlib import Path
+
 import lightning as L
 import pytest
 import torch
-from baseline_batch import V, batches, random_batch
+from baseline_batch import V, batches, random_batch, recipe_cli
 from torch.utils.data import DataLoader
 
 from hipkit.components.discriminator import ConvDiscriminator
@@ -133,3 +135,52 @@ def test_enhancer_width_must_match_the_fused_features():
              enhancer=PeriodicEnhancer(FEATURES + 1, channels=3))
     with pytest.raises(ValueError, match="both pd and enhancer"):
         CaMN(V, **SMALL, pd=PeriodicityDisentanglement(channels=3, window=9, hidden=8))
+
+
+def _recipe(name):
+    import yaml
+
+    return yaml.safe_load((Path(__file__).resolve().parents[2] / "recipes" / f"{name}.yaml").read_text())
+
+
+@pytest.mark.parametrize("name", ["camn", "camn_pd", "s2g", "trimodal", "habibie"])
+def test_baseline_recipes_share_hip_full_data_and_fgd_stage(name):
+    recipe, hip = _recipe(name), _recipe("hip_full")
+    assert recipe["data"] == hip["data"] and recipe["seed_everything"] == hip["seed_everything"]
+    assert recipe["stages"]["fgd"] == hip["stages"]["fgd"]
+    assert recipe["model"]["init_args"]["fgd"] == hip["model"]["init_args"]["fgd"]
+
+
+def test_camn_pd_recipe_shares_hip_full_pd_stage():
+    recipe, hip = _recipe("camn_pd"), _recipe("hip_full")
+    assert recipe["stages"]["pd"] == hip["stages"]["pd"]
+    assert recipe["model"]["init_args"]["pd"] == hip["model"]["init_args"]["pd"]
+
+
+def test_camn_recipes_instantiate(tmp_path):
+    camn = recipe_cli("camn", tmp_path).model
+    assert type(camn) is CaMN and camn.pd is None and camn.adversarial_from_epoch is None
+    assert camn.body_lstm.hidden_size == 128 and set(camn.stages()) == {"fgd"}
+    camn_pd = recipe_cli("camn_pd", tmp_path, "--model.init_args.adversarial_from_epoch", "40").model
+    assert set(camn_pd.stages()) == {"fgd", "pd"} and camn_pd.enhancer.in_dim == camn_pd.feature_dim
+    assert camn_pd.adversarial_from_epoch == 40 and not any(p.requires_grad for p in camn_pd.pd.parameters())
+
+
+@pytest.mark.slow
+def test_camn_recipe_fits_and_tests_end_to_end(tmp_path):
+    import json
+    import os
+
+    from hipkit.lightning_cli import HipkitCLI
+
+    recipe = Path(__file__).resolve().parents[2] / "recipes" / "camn.yaml"
+    HipkitCLI(args=["fit", "--config", str(recipe), "--data.init_args.root", str(tmp_path / "corpus"),
+                    "--data.init_args.cache_dir", str(tmp_path / "cache"), "--data.init_args.synth_minutes", "0.3",
+                    "--data.init_args.batch_size", "8", "--trainer.max_steps", "2", "--trainer.limit_val_batches", "1",
+                    "--trainer.enable_progress_bar", "false", "--trainer.num_sanity_val_steps", "0",
+                    "--stages", "{fgd: {max_epochs: 1}}", "--model.init_args.hidden", "16",
+                    "--model.init_args.layers", "1", "--model.init_args.text_hidden", "16",
+                    "--model.init_args.audio_channels", "4"])
+    metrics = json.loads((Path(os.environ["HIPKIT_RUNS"]) / "camn" / "test_metrics.json").read_text())
+    assert {"test/FGD", "test/SRGR", "test/Diversity", "test/BeatAlign", "test/loss"} <= set(metrics)
+    assert all(v == v for v in metrics.values())  # no NaN

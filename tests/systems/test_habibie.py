@@ -1,6 +1,6 @@
 import pytest
 import torch
-from baseline_batch import A, F, random_batch
+from baseline_batch import A, F, random_batch, recipe_cli
 
 from hipkit.components.discriminator import ConvDiscriminator
 from hipkit.systems.habibie import Habibie
@@ -32,3 +32,9 @@ def test_discriminator_is_conditioned_on_the_audio():
     assert model.discriminator(batch["pose"], condition).shape == (2,)
     with pytest.raises(ValueError, match="condition_dim must be audio_dim"):
         make_habibie(discriminator=ConvDiscriminator(), adversarial_from_epoch=0)
+
+
+def test_habibie_recipe_instantiates(tmp_path):
+    model = recipe_cli("habibie", tmp_path).model
+    assert type(model) is Habibie and model.discriminator.condition_dim == model.audio_dim == 42
+    assert model.adversarial_from_epoch == 5 and len(model.configure_optimizers()) == 2

@@ -1,6 +1,6 @@
 import pytest
 import torch
-from baseline_batch import A, random_batch
+from baseline_batch import A, random_batch, recipe_cli
 
 from hipkit.components.discriminator import ConvDiscriminator
 from hipkit.components.unet1d import UNet1d
@@ -47,3 +47,8 @@ def test_adversarial_part_is_optional():
     model = make_s2g(discriminator=ConvDiscriminator(hidden=4, layers=1), adversarial_from_epoch=0)
     assert len(model.configure_optimizers()) == 2
     assert len(make_s2g().configure_optimizers()) == 1
+
+
+def test_s2g_recipe_instantiates(tmp_path):
+    model = recipe_cli("s2g", tmp_path).model
+    assert type(model) is S2G and model.audio_dim == 42 and model.unet.width == 128 and set(model.stages()) == {"fgd"}

@@ -1,5 +1,5 @@
 import torch
-from baseline_batch import V, random_batch
+from baseline_batch import V, random_batch, recipe_cli
 
 from hipkit.systems.trimodal import Trimodal, diversity_regulariser
 
@@ -45,3 +45,9 @@ def test_diversity_regulariser_by_hand():
     z, other_z = torch.zeros(1, 2), torch.tensor([[0.5, 1.5]])
     # Huber(0.05): 1.0 -> 0.975, 0.01 -> 0.5 * 0.01^2 / 0.05 = 0.001; z distance 1.0
     torch.testing.assert_close(diversity_regulariser(pose, other, z, other_z), torch.tensor(-0.976 / (1 + 1e-5)))
+
+
+def test_trimodal_recipe_instantiates(tmp_path):
+    model = recipe_cli("trimodal", tmp_path).model
+    assert type(model) is Trimodal and model.adversarial_from_epoch == 2 and model.gru.hidden_size == 128
+    assert isinstance(model.discriminator.rnn, torch.nn.GRU)
