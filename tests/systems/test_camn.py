@@ -171,16 +171,14 @@ def test_camn_recipe_fits_and_tests_end_to_end(tmp_path):
     import json
     import os
 
+    from shrink import tiny_args
+
     from hipkit.lightning_cli import HipkitCLI
 
     recipe = Path(__file__).resolve().parents[2] / "recipes" / "camn.yaml"
-    HipkitCLI(args=["fit", "--config", str(recipe), "--data.init_args.root", str(tmp_path / "corpus"),
-                    "--data.init_args.cache_dir", str(tmp_path / "cache"), "--data.init_args.synth_minutes", "0.3",
-                    "--data.init_args.batch_size", "8", "--trainer.max_steps", "2", "--trainer.limit_val_batches", "1",
-                    "--trainer.enable_progress_bar", "false", "--trainer.num_sanity_val_steps", "0",
-                    "--stages", "{fgd: {max_epochs: 1}}", "--model.init_args.hidden", "16",
-                    "--model.init_args.layers", "1", "--model.init_args.text_hidden", "16",
-                    "--model.init_args.audio_channels", "4"])
+    HipkitCLI(args=["fit", "--config", str(recipe), *tiny_args(tmp_path), "--trainer.limit_val_batches", "1",
+                    "--model.init_args.hidden", "16", "--model.init_args.layers", "1",
+                    "--model.init_args.text_hidden", "16", "--model.init_args.audio_channels", "4"])
     metrics = json.loads((Path(os.environ["HIPKIT_RUNS"]) / "camn" / "test_metrics.json").read_text())
     assert {"test/FGD", "test/SRGR", "test/Diversity", "test/BeatAlign", "test/loss"} <= set(metrics)
     assert all(v == v for v in metrics.values())  # no NaN
