@@ -5,7 +5,10 @@ For each chunk (``chunk_spans``) the batch holds only what exists at generation 
 per chunk, so memory stays bounded; the encoder's edge effects fall inside the crossfaded overlaps), ``word`` and
 ``emotion`` (1, L), ``speaker`` (1,), and ``audio`` (1, S) the chunk's raw 16 kHz samples, zero-padded to BEAT's
 window length ``floor(L / fps * 16000)`` (for CaMN-like systems). No ground-truth key (pose, positions, face,
-semantic) is given: a system that reads one in ``predict_step`` fails with an error naming the key.
+semantic) is given; a system whose ``predict_step`` reads one (CaMN and Trimodal read ``pose`` for BEAT's seed
+frames ``pre_seq``, CaMN reads ``face`` as an input modality) gets zeros in its place, i.e. the normalised dataset
+mean, with a warning (fidelity note: BEAT seeds its test with the ground-truth first frames; here every chunk is
+seeded with the mean pose). Any other missing key is an error naming it.
 Outputs are crossfaded (``Crossfade``) and de-normalised with the checkpoint's statistics. The next chunk's
 batch (its audio features) is computed in a worker thread while the model runs on the current one (``PREFETCH``
 chunks ahead), so at most PREFETCH + 1 chunks are in memory besides the (T, 141) / (T, F) outputs.
@@ -14,16 +17,19 @@ from __future__ import annotations
 
 from collections import deque
 from concurrent.futures import ThreadPoolExecutor
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 import torch
 
+from hipkit.data.skeleton import POSE_DIM
 from hipkit.data.windows import audio_length, audio_start
 from hipkit.generation.chunking import Crossfade, chunk_spans
 from hipkit.generation.loading import LoadedSystem
 
 SAMPLE_RATE = 16000
+GROUND_TRUTH = ("pose", "face", "positions", "semantic")  # batch keys that do not exist at generation time
 PREFETCH = 1  # chunk batches (audio features) computed ahead in a worker thread while the model runs
 
 
@@ -69,13 +75,32 @@ def chunk_batch(loaded: LoadedSystem, wave: np.ndarray, conditions: Conditions, 
     }
 
 
-def _predict(loaded: LoadedSystem, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-    try:
-        with torch.inference_mode():
-            return loaded.system.predict_step(batch, 0)
-    except KeyError as error:
-        raise ValueError(f"{type(loaded.system).__name__}.predict_step reads batch key {error} at generation time; "
-                         f"generation provides only {sorted(batch)} (ground truth is not available)") from None
+def placeholder(key: str, batch: dict[str, torch.Tensor], face_dim: int) -> torch.Tensor:
+    """Neutral stand-in for a ground-truth key: zeros, i.e. the dataset mean of the normalised pose / face."""
+    length = batch["word"].shape[1]
+    shapes = {"pose": (1, length, POSE_DIM), "face": (1, length, face_dim), "positions": (1, length, POSE_DIM // 3, 3),
+              "semantic": (1, length)}
+    return torch.zeros(shapes[key])
+
+
+def _predict(loaded: LoadedSystem, batch: dict[str, torch.Tensor], placeholders: set[str]) -> dict[str, torch.Tensor]:
+    """``predict_step`` on ``batch``; a ground-truth key it reads is added as a ``placeholder`` (and kept in
+    ``placeholders`` for the next chunks) with a warning; any other missing key is an error."""
+    face_dim = len(loaded.data["face_names"])
+    while True:
+        batch.update({key: placeholder(key, batch, face_dim) for key in placeholders})
+        try:
+            with torch.inference_mode():
+                return loaded.system.predict_step(batch, 0)
+        except KeyError as error:
+            read = [key for key in GROUND_TRUTH if key not in batch and (error.args[:1] == (key,) or repr(key) in
+                                                                        str(error))]
+            if not read:
+                raise ValueError(f"{type(loaded.system).__name__}.predict_step reads batch key {error} at generation "
+                                 f"time; generation provides {sorted(batch)}") from None
+            warnings.warn(f"{type(loaded.system).__name__}.predict_step reads ground-truth batch[{read[0]!r}] at "
+                          "inference; generating with zeros (the normalised dataset mean) in its place", stacklevel=3)
+            placeholders.add(read[0])
 
 
 def predict_motion(loaded: LoadedSystem, wave: np.ndarray, conditions: Conditions, chunk_frames: int,
@@ -93,13 +118,14 @@ def predict_motion(loaded: LoadedSystem, wave: np.ndarray, conditions: Condition
     face_mean, face_std = (loaded.data[k].numpy() for k in ("face_mean", "face_std"))
     pose, face = Crossfade(n_frames, len(pose_mean)), None
     spans = chunk_spans(n_frames, chunk_frames, overlap_frames, align)
+    placeholders: set[str] = set()
     with ThreadPoolExecutor(max_workers=PREFETCH) as pool:
         pending = deque(pool.submit(chunk_batch, loaded, wave, conditions, span, fps) for span in spans[:PREFETCH])
         for index, (start, _) in enumerate(spans):
             batch = pending.popleft().result()
             if index + PREFETCH < len(spans):
                 pending.append(pool.submit(chunk_batch, loaded, wave, conditions, spans[index + PREFETCH], fps))
-            out = _predict(loaded, batch)
+            out = _predict(loaded, batch, placeholders)
             pose.add(start, out["pose"][0].numpy() * pose_std + pose_mean)
             if "face" in out:
                 face = Crossfade(n_frames, len(face_mean)) if face is None else face
