@@ -2,8 +2,9 @@
 
 Run: ``python benchmarks/bench_baselines_step.py [batch=256] [repeats=3] [sizes=default|recipe] [systems=CaMN]``
 (``systems`` comma-separated among CaMN, Trimodal, S2G, Habibie, or ``all``). ``default`` = the constructor defaults
-(CaMN = BEAT's sizes); ``recipe`` = the widths the CPU recipes in recipes/ use. Steps are interleaved (LSTM, system, LSTM, ...) and min / median wall times reported, so that load from
-other processes on the shared cores affects both alike. T = 34 frames, 36266 audio samples, 42 audio features.
+(CaMN = BEAT's sizes); ``recipe`` = the widths the CPU recipes in recipes/ use. Steps are interleaved (LSTM, system,
+LSTM, ...) and min / median wall times reported, so that load from other processes on the shared cores affects both
+alike. T = 34 frames, 36266 audio samples, 42 audio features.
 """
 import statistics
 import sys

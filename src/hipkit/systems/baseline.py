@@ -16,6 +16,7 @@ here it is applied once, so ``adversarial_weight: 0.25`` reproduces BEAT's 0.5.
 """
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from typing import Literal
 
 import torch
@@ -44,7 +45,7 @@ def sum_directions(output: torch.Tensor) -> torch.Tensor:
     return forward + backward
 
 
-class BaselineSystem(System):
+class BaselineSystem(System, ABC):
     """Reconstruction (+ optional adversarial) training of a baseline; steps return {"loss", "pose"[, "face"]}."""
 
     def __init__(
@@ -75,9 +76,9 @@ class BaselineSystem(System):
                 if isinstance(module, WaveformEncoder):
                     module.set_statistics(self.data_info["audio_mean"], self.data_info["audio_std"])
 
+    @abstractmethod
     def losses(self, batch: Batch, out: dict, stage: str) -> dict[str, torch.Tensor]:
         """{"loss", <named terms>} of one batch; ``stage`` is "train", "val" or "test"."""
-        raise NotImplementedError
 
     def discriminator_condition(self, batch: Batch) -> torch.Tensor | None:
         """Per-frame condition (B, T, C) given to the discriminator with the pose; None = pose only."""

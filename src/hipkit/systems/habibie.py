@@ -1,4 +1,4 @@
-"""Habibie et al., "Learning Speech-driven 3D Conversational Gestures from Video" (IVA 2021), a compact re-implementation.
+"""Habibie et al., "Learning Speech-driven 3D Conversational Gestures from Video" (IVA 2021), compactly re-implemented.
 
 audio_features (B, T, D_a) -> shared temporal conv encoder (``layers`` x [Conv1d k5 -> BN -> LeakyReLU(0.2)],
 width) -> face head Conv1d k1 -> blendshapes (B, T, F) and pose head Conv1d k1 -> (B, T, 141), both normalised.
