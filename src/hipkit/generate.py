@@ -8,9 +8,12 @@ folder next to ``out`` that is renamed into place only when every file is comple
 Fidelity notes:
 - Frames: floor(duration * fps) (frame t covers [t, t + 1) / fps); audio features per chunk, not over the whole file.
 - BVH template: the first BVH of the run's corpus (``data.init_args.root`` of the run config, resolved from the
-  current folder) when it can be read, else ``beat_skeleton()`` (the embedded corpus' 75-joint hierarchy); the file
-  used is recorded in the ``.npz`` metadata (``skeleton``). Joints outside BEAT-141 are at rest, the root at its
-  OFFSET (the model predicts no root translation).
+  current folder; only its header is read) when it can be read and holds the BEAT-141 joints, else
+  ``beat_skeleton()`` (the embedded corpus' 75-joint hierarchy); the ``.npz`` metadata ``skeleton`` names the one
+  used. Joints outside BEAT-141 are at rest, the root at its OFFSET (the model predicts no root translation).
+- Output folder: a new or empty ``out`` is replaced by the staging folder in one rename; into an existing folder
+  the finished files are moved one by one (``os.replace``), so each file is complete but a crash between two moves
+  can leave a mix of old and new takes of the same stem.
 - Silence is an error: a file whose peak amplitude is below -60 dBFS (1e-3) holds no speech to gesture to.
 """
 from __future__ import annotations
@@ -24,6 +27,7 @@ import numpy as np
 
 from hipkit.audio.text import Vocabulary
 from hipkit.data.bvh_hierarchy import BvhSkeleton, parse_hierarchy
+from hipkit.data.skeleton import BEAT141_JOINTS
 from hipkit.data.synth.rest_pose import beat_skeleton
 from hipkit.data.wav import load_wave
 from hipkit.export.take import export_take
@@ -41,7 +45,9 @@ def template_skeleton(data_root: Path | None, speaker_ids: list[int]) -> tuple[B
             for path in sorted((data_root / str(speaker)).glob("*.bvh"))[:1]:
                 try:
                     with open(path, encoding="utf-8") as lines:
-                        return parse_hierarchy(lines, str(path))[0], str(path)
+                        skeleton = parse_hierarchy(lines, str(path))[0]
+                    skeleton.rotation_columns(BEAT141_JOINTS)  # it must hold the 47 joints of BEAT-141
+                    return skeleton, str(path)
                 except (OSError, UnicodeDecodeError, ValueError):
                     break
     return beat_skeleton(), "beat_skeleton()"
