@@ -3,11 +3,12 @@
 # set model.init_args.adversarial_from_epoch: 40 (with 100 epochs) and keep the discriminator below.
 # hipkit fit --config recipes/camn.yaml trains the FGD stage (shared with every recipe), then CaMN, then tests.
 # CPU sizes: BiLSTMs hidden 128 x 2 layers, text TCN width 128, waveform encoder width 8 (BEAT: 256 x 4, 256, 32)
-# and 4 epochs of ~12 steps (a step took 5-10 s at batch 64 on 2 shared CPU cores), so that training fits in about
-# 5 minutes on the embedded corpus; for BEAT use the class defaults, vocab_size 5793, batch_size 256, 100 epochs.
+# and 2 epochs of 12 steps: an epoch (12 steps + validation) took 2.5 min on 2 CPU cores shared with other jobs
+# (load ~7), so training fits in about 5 minutes on the embedded corpus; this is a smoke-level CaMN, far from
+# converged. For BEAT use the class defaults, vocab_size 5793, batch_size 256 and 100 epochs.
 seed_everything: 0
 trainer:
-  max_epochs: 4
+  max_epochs: 2
   log_every_n_steps: 5
 stages:
   fgd: {max_epochs: 15, log_every_n_steps: 5}

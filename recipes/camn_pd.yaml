@@ -4,7 +4,7 @@
 # recipes/hip_full.yaml's, so the stage cache (runs/.stages) trains the PD once for both.
 seed_everything: 0
 trainer:
-  max_epochs: 4
+  max_epochs: 2
   log_every_n_steps: 5
 stages:
   fgd: {max_epochs: 15, log_every_n_steps: 5}
