@@ -9,7 +9,7 @@ Body: BiLSTM(446 -> 256, 4 layers, dropout 0.3, directions summed) -> MLP 256 ->
 [h, body] (473) -> MLP -> 114; merged to (B, T, 141) (``merge_body_hands``).
 
 Loss: ``reconstruction_weight`` (500) * Huber(beta 0.1) between pose * (1 + semantic) and GT * (1 + semantic)
-(mean over all elements, frames weighted by the semantic score). Adversarial term: ``BaselineSystem`` with
+(mean over all elements, the seeded frames included, as BEAT; frames weighted by the semantic score). Adversarial term: ``BaselineSystem`` with
 ``ConvDiscriminator``; ``adversarial_from_epoch: null`` is the released config (its ``no_adv_epoch`` 200 > 100
 epochs: reconstruction only), ``40`` with weight 0.5 the author-stated recipe (PantoMatrix #14).
 Inference seeds the 4 GT frames at the start of the clip or whole file only, as BEAT does.
