@@ -12,6 +12,7 @@ from hipkit.data.annotations import read_face_json
 from hipkit.data.bvh import read_bvh
 from hipkit.data.skeleton import BEAT141_CHANNELS, BEAT141_JOINTS, JOINTS
 from hipkit.data.synth.styles import EMOTIONS
+from hipkit.data.wav import load_wave
 from hipkit.export.bundle import GestureBundle
 from hipkit.export.render import probe_video
 from hipkit.generate import generate
@@ -85,15 +86,17 @@ def test_outputs_of_a_stereo_22khz_flac_round_trip(ckpt, tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "talk.flac"]  # the staging folder was renamed
 
 
-def test_transcript_and_textgrid_change_the_words_but_not_the_length(ckpt, run, tmp_path):
-    audio = tmp_path / "a.wav"
-    sf.write(audio, speech(2.0), 16000)
+def test_mp3_with_and_without_a_transcript(ckpt, tmp_path):
+    audio = tmp_path / "a.mp3"
+    sf.write(audio, speech(2.0, rate=44100), 44100, format="MP3")
+    frames = frame_count(len(load_wave(audio)), 15)
+    assert 29 <= frames <= 32  # 2 s, plus the MP3 codec's padding
     vocab = torch.load(ckpt, weights_only=True)["hipkit_data"]["vocab"]
     (tmp_path / "t.txt").write_text(f"{vocab[0]} {vocab[1]}")
     plain = generate(ckpt, audio, tmp_path / "plain", video=False)
     with_text = generate(ckpt, audio, tmp_path / "text", text=tmp_path / "t.txt", video=False)
     first, second = (GestureBundle.load(w["npz"]).pose141 for w in (plain, with_text))
-    assert first.shape == second.shape == (30, 141) and not np.allclose(first, second)
+    assert first.shape == second.shape == (frames, 141) and not np.allclose(first, second)
 
 
 def test_chunked_generation_matches_one_pass_away_from_the_joins(ckpt):
