@@ -116,6 +116,7 @@ def load_system(ckpt: Path, config: Path | None = None) -> LoadedSystem:
     state, data = read_checkpoint(ckpt)
     config_path = Path(config) if config is not None else find_config(ckpt)
     system, encoder, root = build_from_config(config_path)
+    # the metric modules (built in setup from the DataModule) hold no weights of their own, only references
     state = {key: value for key, value in state.items() if not key.startswith("evaluations.")}
     try:
         system.load_state_dict(state)
