@@ -83,4 +83,4 @@ def main(argv: list[str] | None = None) -> None:
     if isinstance(result, dict):
         import json
 
-        print(json.dumps(result, indent=2))
+        print(json.dumps(result, indent=2, default=str))
