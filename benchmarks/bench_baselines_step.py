@@ -5,6 +5,12 @@ Run: ``python benchmarks/bench_baselines_step.py [batch=256] [repeats=3] [sizes=
 (CaMN = BEAT's sizes); ``recipe`` = the widths the CPU recipes in recipes/ use. Steps are interleaved (LSTM, system,
 LSTM, ...) and min / median wall times reported, so that load from other processes on the shared cores affects both
 alike. T = 34 frames, 36266 audio samples, 42 audio features.
+
+Measured on 2 CPU cores shared with other jobs (load 5-8; numbers vary a lot with the load):
+- ``256 3 default CaMN``: CaMN (BEAT sizes, 14.8 M params) min 42.8 s / median 62.0 s per step, LSTM(256) min 0.149 s;
+  a second run (``256 2``): CaMN min 71.0 s, LSTM min 1.87 s. The official CaMN takes ~13.4 s/step on such a machine
+  unloaded; most of the step is the waveform encoder's backward (~20 s of conv backward at batch 64).
+- ``64 3 recipe all``: CaMN 10.5 s (audio width 8), Trimodal 6.6 s, S2G 0.57 s, Habibie 0.35 s; LSTM(256) 0.27-0.33 s.
 """
 import statistics
 import sys
