@@ -8,7 +8,7 @@ trainer:
   max_epochs: 40
   log_every_n_steps: 5
 stages:
-  fgd: {max_epochs: 30, log_every_n_steps: 5}
+  fgd: {max_epochs: 15, log_every_n_steps: 5}
   pd: {max_epochs: 30, log_every_n_steps: 5}
   face: {max_epochs: 30, log_every_n_steps: 5}
 model:
