@@ -74,5 +74,7 @@ def test_fasttext_errors_name_file_and_line(tmp_path):
     (tmp_path / "nohead.vec").write_text("hello 1 2 3\n")
     with pytest.raises(ValueError, match="first line"):
         read_fasttext_vectors(tmp_path / "nohead.vec", vocab, 3)
+    with pytest.raises(ValueError, match="raise vocab_size"):  # more words than rows (more rows than words is fine)
+        WordEmbedding(len(vocab) - 1, dim=3, fasttext_path=tmp_path / "short.vec", vocab=vocab)
     with pytest.raises(ValueError, match="Vocabulary"):
-        WordEmbedding(10, dim=3, fasttext_path=tmp_path / "short.vec", vocab=vocab)
+        WordEmbedding(10, dim=3, fasttext_path=tmp_path / "short.vec")

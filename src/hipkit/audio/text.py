@@ -155,16 +155,26 @@ class WordEmbedding(nn.Module):
             raise ValueError(f"WordEmbedding needs vocab_size >= {len(SPECIALS)} and dim > 0, got {vocab_size}, {dim}")
         generator = torch.Generator().manual_seed(seed)
         weight = torch.randn(vocab_size, dim, generator=generator) / math.sqrt(dim)
+        self.embedding = nn.Embedding.from_pretrained(weight, freeze=freeze)
         self.found_words = 0
         if fasttext_path is not None:
             if isinstance(vocab, (str, Path)):
                 vocab = Vocabulary.load(vocab)
-            if vocab is None or len(vocab) != vocab_size:
-                raise ValueError(f"fastText init needs the Vocabulary whose size is vocab_size={vocab_size}")
-            for index, vector in read_fasttext_vectors(fasttext_path, vocab, dim).items():
-                weight[index] = vector
-                self.found_words += 1
-        self.embedding = nn.Embedding.from_pretrained(weight, freeze=freeze)
+            if vocab is None:
+                raise ValueError("fastText init needs the corpus Vocabulary (object or JSON path)")
+            self.load_fasttext(fasttext_path, vocab)
+
+    @torch.no_grad()
+    def load_fasttext(self, path: str | Path, vocab: Vocabulary) -> int:
+        """Overwrite the rows of the words found in a fastText ``.vec`` file; returns how many were found."""
+        if len(vocab) > self.embedding.num_embeddings:
+            raise ValueError(f"the vocabulary has {len(vocab)} words but the embedding only "
+                             f"{self.embedding.num_embeddings} rows: raise vocab_size")
+        found = read_fasttext_vectors(path, vocab, self.dim)
+        for index, vector in found.items():
+            self.embedding.weight[index] = vector
+        self.found_words = len(found)
+        return self.found_words
 
     @property
     def dim(self) -> int:

@@ -5,25 +5,29 @@ Embedding (B, 8) repeated over T. Output: their concatenation (B, T, word_dim + 
 
 The paper encodes ID and emotion "into R^{8 x T}" and "the transcript is also encoded", without naming layers; plain
 embedding tables are used here (CaMN adds small MLP/conv layers after them). ``WordEmbedding`` starts random
-(trainable); fastText initialisation needs a ``Vocabulary`` object and is left to the caller
-(``hipkit.audio.text.WordEmbedding(..., fasttext_path=, vocab=)``).
+(trainable); with ``fasttext_path`` (a local ``.vec`` file) its rows are set from fastText once the corpus
+vocabulary is known: ``init_word_vectors`` runs in the ``setup`` of every component and system.
 """
 from __future__ import annotations
+
+from pathlib import Path
 
 import torch
 from torch import nn
 
-from hipkit.audio.text import WordEmbedding
+from hipkit.audio.text import Vocabulary, WordEmbedding
 
 
 class ConditionEncoder(nn.Module):
     """Batch ``word`` (B, T), ``emotion`` (B, T), ``speaker`` (B,) -> (B, T, word_dim + 2 * label_dim)."""
 
     def __init__(
-        self, vocab_size: int, word_dim: int = 300, speakers: int = 30, emotions: int = 8, label_dim: int = 8
+        self, vocab_size: int, word_dim: int = 300, speakers: int = 30, emotions: int = 8, label_dim: int = 8,
+        fasttext_path: Path | None = None,
     ) -> None:
         super().__init__()
         self.words = WordEmbedding(vocab_size, word_dim)
+        self.fasttext_path = fasttext_path
         self.emotions = nn.Embedding(emotions, label_dim)
         self.speakers = nn.Embedding(speakers, label_dim)
         self.dim = word_dim + 2 * label_dim
@@ -38,3 +42,12 @@ class ConditionEncoder(nn.Module):
                              f"{tuple(emotion.shape)}, {tuple(speaker.shape)}")
         speaker_code = self.speakers(speaker)[:, None].expand(-1, word.shape[1], -1)
         return torch.cat([self.words(word), self.emotions(emotion), speaker_code], dim=-1)
+
+
+def init_word_vectors(model: nn.Module, vocab: Vocabulary) -> None:
+    """Load fastText vectors into every trainable ``ConditionEncoder`` of ``model`` that names a ``.vec`` file
+    (frozen, pre-trained stages keep their learned embeddings)."""
+    for module in model.modules():
+        if isinstance(module, ConditionEncoder) and module.fasttext_path is not None \
+                and module.words.embedding.weight.requires_grad:
+            module.words.load_fasttext(module.fasttext_path, vocab)

@@ -16,6 +16,8 @@ Fidelity notes:
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import torch
 from lightning.pytorch.cli import OptimizerCallable
 from torch import nn
@@ -44,6 +46,7 @@ class FaceGenerator(Component):
         vocab_size: int,
         face_dim: int = 51,
         word_dim: int = 300,
+        fasttext_path: Path | None = None,
         speakers: int = 30,
         emotions: int = 8,
         fusion_dim: int = 128,
@@ -58,7 +61,7 @@ class FaceGenerator(Component):
         self.save_hyperparameters(ignore=["optimizer"])  # keeps checkpoints weights_only-loadable
         self.audio_dim, self.hidden, self.face_dim = audio_dim, hidden, face_dim
         self.mse_weight, self.velocity_weight, self.optimizer = mse_weight, velocity_weight, optimizer
-        self.conditions = ConditionEncoder(vocab_size, word_dim, speakers, emotions)
+        self.conditions = ConditionEncoder(vocab_size, word_dim, speakers, emotions, fasttext_path=fasttext_path)
         self.fuse = nn.Sequential(
             nn.Linear(audio_dim + self.conditions.dim, fusion_dim), nn.LeakyReLU(0.1),
             nn.Linear(fusion_dim, fusion_dim), nn.LeakyReLU(0.1),

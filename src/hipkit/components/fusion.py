@@ -12,6 +12,8 @@ Fidelity notes:
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import torch
 from torch import nn
 
@@ -29,6 +31,7 @@ class FusionNet(Component):
         vocab_size: int,
         face_dim: int = 0,
         word_dim: int = 300,
+        fasttext_path: Path | None = None,
         speakers: int = 30,
         emotions: int = 8,
         hidden: int = 128,
@@ -36,7 +39,7 @@ class FusionNet(Component):
     ) -> None:
         super().__init__()
         self.audio_dim, self.face_dim, self.out_dim = audio_dim, face_dim, out_dim
-        self.conditions = ConditionEncoder(vocab_size, word_dim, speakers, emotions)
+        self.conditions = ConditionEncoder(vocab_size, word_dim, speakers, emotions, fasttext_path=fasttext_path)
         self.lstm = nn.LSTM(audio_dim + face_dim + self.conditions.dim, hidden, batch_first=True)
         self.head = nn.Sequential(nn.Linear(hidden, hidden), nn.LeakyReLU(0.1), nn.Linear(hidden, out_dim))
 

@@ -6,6 +6,7 @@ from pathlib import Path
 import lightning as L
 from torch import nn
 
+from hipkit.components.base import load_word_vectors
 from hipkit.components.fgd_autoencoder import FGDAutoencoder
 from hipkit.systems.evaluation import GestureEvaluation
 
@@ -69,6 +70,7 @@ class System(L.LightningModule):
         if datamodule is None or not hasattr(datamodule, "stats"):
             return
         check_data_dims(self, datamodule)
+        load_word_vectors(self, stage)
         stats, names = datamodule.stats, datamodule.face_names
         self.data_info = {
             "pose_mean": stats.pose_mean, "pose_std": stats.pose_std, "face_mean": stats.face_mean,
