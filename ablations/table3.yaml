@@ -4,17 +4,12 @@ title: "Table 3: face animation on BEAT"
 metrics:
   - {name: LAD, key: test/LAD, better: lower}
   - {name: FAD, key: test/FAD, better: lower}
+# TalkSHOW (LAD 0.046, FAD 0.530) and DiffSHEG (LAD 0.043, FAD 0.412) are in the paper's table but not built here.
 reference: habibie
 variants:
   - name: habibie
     configs: [../recipes/habibie.yaml]
     paper: {LAD: 0.072, FAD: 0.714}
-  - name: talkshow
-    configs: [../recipes/talkshow.yaml]
-    paper: {LAD: 0.046, FAD: 0.530}
-  - name: diffsheg
-    configs: [../recipes/diffsheg.yaml]
-    paper: {LAD: 0.043, FAD: 0.412}
   - name: hip
     configs: [../recipes/hip_full.yaml]
     paper: {LAD: 0.042, FAD: 0.361}
