@@ -90,7 +90,7 @@ class FaceGenerator(Component):
 
     def _step(self, batch: dict[str, torch.Tensor], stage: str) -> torch.Tensor:
         loss = self.loss(self(batch), batch["face"])
-        self.log(f"{stage}/loss", loss, prog_bar=True, batch_size=batch["face"].shape[0])
+        self.log(f"{stage}/loss", loss, prog_bar=True, batch_size=batch["face"].shape[0], sync_dist=stage != "train")
         return loss
 
     def training_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> torch.Tensor:

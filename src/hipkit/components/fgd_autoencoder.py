@@ -125,7 +125,7 @@ class FGDAutoencoder(Component):
 
     def validation_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> None:
         pose = batch["pose"]
-        self.log("val/ae_loss", self.reconstruction_loss(self(pose), pose), batch_size=pose.shape[0])
+        self.log("val/ae_loss", self.reconstruction_loss(self(pose), pose), batch_size=pose.shape[0], sync_dist=True)
 
     def configure_optimizers(self) -> torch.optim.Optimizer:
         return torch.optim.Adam(self.parameters(), lr=self.lr, betas=(0.5, 0.999))

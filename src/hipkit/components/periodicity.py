@@ -228,7 +228,7 @@ class PeriodicityDisentanglement(Component):
         windows = centred_windows(signal, centres, self.window)[:, 0]
         reconstruction, _ = self(windows)
         loss = self.loss(windows, reconstruction)
-        self.log(f"{stage}/loss", loss, prog_bar=True, batch_size=windows.shape[0])
+        self.log(f"{stage}/loss", loss, prog_bar=True, batch_size=windows.shape[0], sync_dist=stage != "train")
         return loss
 
     def training_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> torch.Tensor:

@@ -90,7 +90,7 @@ class BaselineSystem(System, ABC):
 
     def _log_all(self, stage: str, losses: dict[str, torch.Tensor], size: int) -> None:
         for key, value in losses.items():
-            self.log(f"{stage}/{key}", value, prog_bar=key == "loss", batch_size=size)
+            self.log(f"{stage}/{key}", value, prog_bar=key == "loss", batch_size=size, sync_dist=stage != "train")
 
     def training_step(self, batch: Batch, batch_idx: int) -> None:
         optimizers = self.optimizers()

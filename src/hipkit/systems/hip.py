@@ -146,7 +146,7 @@ class HIP(System):
         losses = self.losses(batch, out, "sliding" if stage == "test" else None)
         size = batch["pose"].shape[0]
         for key, value in losses.items():
-            self.log(f"{stage}/{key}", value, prog_bar=key == "loss", batch_size=size)
+            self.log(f"{stage}/{key}", value, prog_bar=key == "loss", batch_size=size, sync_dist=stage != "train")
         return {"loss": losses["loss"], **{k: v.detach() for k, v in out.items() if k in ("pose", "face")}}
 
     def training_step(self, batch: Batch, batch_idx: int) -> torch.Tensor:
