@@ -97,7 +97,6 @@ def test_dry_run_prints_resolved_configs_and_trains_nothing(tmp_path, toy_env, c
     assert not (tmp_path / "runs").exists()
 
 
-@pytest.mark.slow
 def test_failed_variant_does_not_stop_the_others_and_a_rerun_finishes(tmp_path, toy_env, capsys):
     marker, runs = tmp_path / "FAIL", tmp_path / "runs"
     marker.touch()
