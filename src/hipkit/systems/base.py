@@ -4,6 +4,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import lightning as L
+import torch
 from torch import nn
 
 from hipkit.components.base import load_word_vectors
@@ -82,6 +83,21 @@ class System(L.LightningModule):
             "val": GestureEvaluation(stats, names, self.fgd, beat_align=False, mode=self.metrics_mode),
             "test": GestureEvaluation(stats, names, self.fgd, beat_align=True, mode=self.metrics_mode),
         })
+
+    def log_losses(self, stage: str, losses: dict[str, torch.Tensor], size: int) -> None:
+        """Log ``<stage>/<term>`` for every loss term (synced across processes outside training)."""
+        for key, value in losses.items():
+            self.log(f"{stage}/{key}", value, prog_bar=key == "loss", batch_size=size, sync_dist=stage != "train")
+
+    @staticmethod
+    def scored_outputs(loss: torch.Tensor, out: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """What validation_step/test_step return: {"loss", "pose"[, "face"]} for the shared evaluation."""
+        return {"loss": loss, **{k: v.detach() for k, v in out.items() if k in ("pose", "face")}}
+
+    def predict_step(self, batch: dict[str, torch.Tensor], batch_idx: int = 0) -> dict[str, torch.Tensor]:
+        """{"pose": (B, T, 141)} and, with a face output, {"face": (B, T, F)}; both normalised."""
+        out = self(batch)
+        return {key: out[key] for key in ("pose", "face") if key in out}
 
     def on_save_checkpoint(self, checkpoint: dict) -> None:
         """Keep what generation needs without the corpus: normalisation statistics, vocabulary words, face names,

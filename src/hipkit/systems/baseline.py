@@ -88,10 +88,6 @@ class BaselineSystem(System, ABC):
         """Whether this epoch trains adversarially (``current_epoch >= adversarial_from_epoch``)."""
         return self.adversarial_from_epoch is not None and self.current_epoch >= self.adversarial_from_epoch
 
-    def _log_all(self, stage: str, losses: dict[str, torch.Tensor], size: int) -> None:
-        for key, value in losses.items():
-            self.log(f"{stage}/{key}", value, prog_bar=key == "loss", batch_size=size, sync_dist=stage != "train")
-
     def training_step(self, batch: Batch, batch_idx: int) -> None:
         optimizers = self.optimizers()
         generator_opt = optimizers[0] if isinstance(optimizers, list) else optimizers
@@ -113,13 +109,13 @@ class BaselineSystem(System, ABC):
         if self.gradient_clip is not None:
             self.clip_gradients(generator_opt, gradient_clip_val=self.gradient_clip, gradient_clip_algorithm="norm")
         generator_opt.step()
-        self._log_all("train", {k: v.detach() for k, v in losses.items()}, batch["pose"].shape[0])
+        self.log_losses("train", {k: v.detach() for k, v in losses.items()}, batch["pose"].shape[0])
 
     def _evaluate(self, batch: Batch, stage: str) -> dict:
         out = self(batch)
         losses = self.losses(batch, out, stage)
-        self._log_all(stage, losses, batch["pose"].shape[0])
-        return {"loss": losses["loss"], **{k: v.detach() for k, v in out.items() if k in ("pose", "face")}}
+        self.log_losses(stage, losses, batch["pose"].shape[0])
+        return self.scored_outputs(losses["loss"], out)
 
     def validation_step(self, batch: Batch, batch_idx: int) -> dict:
         """Logs val/<loss terms>; returns {"loss", "pose"[, "face"]} for the shared evaluation."""
@@ -128,11 +124,6 @@ class BaselineSystem(System, ABC):
     def test_step(self, batch: Batch, batch_idx: int) -> dict:
         """Logs test/<loss terms>; returns {"loss", "pose"[, "face"]} for the shared evaluation."""
         return self._evaluate(batch, "test")
-
-    def predict_step(self, batch: Batch, batch_idx: int = 0) -> dict[str, torch.Tensor]:
-        """{"pose": (B, T, 141)} [and "face" (B, T, F)], normalised."""
-        out = self(batch)
-        return {key: out[key] for key in ("pose", "face") if key in out}
 
     def generator_parameters(self) -> list[torch.nn.Parameter]:
         """Trainable parameters outside the discriminator (frozen stages excluded)."""

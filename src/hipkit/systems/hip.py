@@ -144,10 +144,8 @@ class HIP(System):
     def _step(self, batch: Batch, stage: str) -> dict:
         out = self(batch)
         losses = self.losses(batch, out, "sliding" if stage == "test" else None)
-        size = batch["pose"].shape[0]
-        for key, value in losses.items():
-            self.log(f"{stage}/{key}", value, prog_bar=key == "loss", batch_size=size, sync_dist=stage != "train")
-        return {"loss": losses["loss"], **{k: v.detach() for k, v in out.items() if k in ("pose", "face")}}
+        self.log_losses(stage, losses, batch["pose"].shape[0])
+        return self.scored_outputs(losses["loss"], out)
 
     def training_step(self, batch: Batch, batch_idx: int) -> torch.Tensor:
         return self._step(batch, "train")["loss"]
@@ -159,11 +157,6 @@ class HIP(System):
     def test_step(self, batch: Batch, batch_idx: int) -> dict:
         """Logs test/loss; returns {"loss", "pose", "face"} for metric hooks (``on_test_batch_end``)."""
         return self._step(batch, "test")
-
-    def predict_step(self, batch: Batch, batch_idx: int = 0) -> dict[str, torch.Tensor]:
-        """{"pose": (B, T, 141)} and, with a face generator, {"face": (B, T, F)}; both normalised."""
-        out = self(batch)
-        return {key: out[key] for key in ("pose", "face") if key in out}
 
     def configure_optimizers(self) -> torch.optim.Optimizer:
         return self.optimizer([p for p in self.parameters() if p.requires_grad])
