@@ -17,7 +17,7 @@ from hipkit.export.bundle import GestureBundle
 from hipkit.export.render import probe_video
 from hipkit.generate import generate
 from hipkit.generation.chunking import chunk_spans
-from hipkit.generation.inference import Conditions, frame_count, predict_motion
+from hipkit.generation.inference import Conditions, chunk_batch, frame_count, predict_motion
 from hipkit.generation.loading import load_system
 
 RECIPE = Path(__file__).parents[1] / "recipes" / "hip_full.yaml"
@@ -97,6 +97,23 @@ def test_mp3_with_and_without_a_transcript(ckpt, tmp_path):
     with_text = generate(ckpt, audio, tmp_path / "text", text=tmp_path / "t.txt", video=False)
     first, second = (GestureBundle.load(w["npz"]).pose141 for w in (plain, with_text))
     assert first.shape == second.shape == (frames, 141) and not np.allclose(first, second)
+
+
+def test_generation_features_are_standardised_as_in_training(run, ckpt):
+    """chunk_batch's audio_features of a test take equal the DataModule's (standardised) features of that take."""
+    from hipkit.data.datamodule import BeatDataModule
+
+    corpus = run.parents[1]
+    module = BeatDataModule(root=corpus / "corpus", cache_dir=corpus / "cache", max_files=1,
+                            synthesize_if_missing=False)
+    module.setup("test")
+    batch = next(iter(module.test_dataloader()))
+    frames = batch["pose"].shape[1]
+    generated = chunk_batch(load_system(ckpt), batch["audio"][0].numpy(), Conditions(np.zeros(frames, np.int64), 0, 0),
+                            (0, frames), 15)["audio_features"]
+    expected = batch["audio_features"]
+    assert expected[0, :-2].std(0).mean() > 0.3  # standardised scale, not raw MFCCs (std ~50)
+    np.testing.assert_allclose(generated[0, :-2], expected[0, :-2], atol=1e-3)
 
 
 def test_chunked_generation_matches_one_pass_away_from_the_joins(ckpt):

@@ -21,12 +21,16 @@ from hipkit.runs import resumable_checkpoint, runs_root
 
 # DataModule settings that do not change what a stage learns.
 _DATA_KEYS_IGNORED = {"num_workers"}
+# Raised when hipkit changes what a stage learns from under an unchanged config (2: standardised audio features),
+# so that stages cached by an earlier hipkit are retrained rather than reused.
+STAGE_FORMAT = 2
 
 
 def stage_key(component: dict, data: dict, trainer: dict, seed: int | None) -> str:
     """16 hex digits of SHA-256 over the canonical JSON of everything that changes a stage's weights."""
     data = {k: v for k, v in data.items() if k not in _DATA_KEYS_IGNORED}
-    payload = json.dumps({"component": component, "data": data, "trainer": trainer, "seed": seed},
+    payload = json.dumps({"component": component, "data": data, "trainer": trainer, "seed": seed,
+                          "format": STAGE_FORMAT},
                          sort_keys=True, default=str)
     return hashlib.sha256(payload.encode()).hexdigest()[:16]
 

@@ -70,6 +70,18 @@ def test_test_batch_denormalises_to_the_cached_raw_arrays(embedded):
     assert batch["word"].max() < embedded.vocab_size and (batch["word"] > 3).any()
 
 
+def test_audio_features_are_standardised_with_train_statistics(embedded):
+    takes = embedded._prepare(progress=False).takes
+    raw = {t.split: PreprocessCache.load(t.path)["audio_features"] for t in takes if t.speaker == 2}
+    mean, std = embedded.audio_feature_stats
+    train = np.concatenate([PreprocessCache.load(t.path)["audio_features"] for t in takes if t.split == "train"])
+    np.testing.assert_allclose(mean, train.mean(0), rtol=1e-5, atol=1e-4)
+    np.testing.assert_allclose(std, train.std(0), rtol=1e-5)
+    assert np.abs(train).max() > 50  # raw MFCCs: the scale the standardisation removes
+    test = next(b for b in embedded.test_dataloader() if b["speaker"].item() == 1)
+    np.testing.assert_allclose(test["audio_features"][0], (raw["test"] - mean) / std, rtol=1e-5, atol=1e-5)
+
+
 def test_word_ids_follow_beats_rules():
     vocab = Vocabulary(["hello", "world"])
     transcript = np.array(["hello", " ", "", "zebra", "world!"])

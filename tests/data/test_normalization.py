@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 import torch
 
-from hipkit.data.normalization import Moments, NormStats, StatsInput, compute_norm_stats
+from hipkit.data.normalization import Moments, NormStats, StatsInput, compute_norm_stats, feature_stats
 
 
 def _speaker_files():
@@ -79,3 +79,16 @@ def test_no_train_files_is_an_error():
     files = [f for f in _speaker_files() if f.split != "train"]
     with pytest.raises(ValueError, match="no train files"):
         compute_norm_stats(files, "corrected")
+
+
+def test_feature_stats_are_the_moments_of_all_rows_with_a_floor():
+    rng = np.random.default_rng(1)
+    blocks = [rng.normal(3.0, 40.0, (n, 4)) for n in (5, 17, 2)]
+    blocks[1][:, 2] = blocks[0][:, 2] = blocks[2][:, 2] = 7.0  # a constant column
+    mean, std = feature_stats(iter(blocks))
+    rows = np.concatenate(blocks)
+    np.testing.assert_allclose(mean, rows.mean(0), rtol=1e-6)
+    np.testing.assert_allclose(std[[0, 1, 3]], rows.std(0)[[0, 1, 3]], rtol=1e-6)
+    assert std[2] == np.float32(1e-8) and mean.dtype == std.dtype == np.float32
+    with pytest.raises(ValueError, match="no train files"):
+        feature_stats(iter([]))

@@ -7,7 +7,8 @@ cached takes, builds the vocabulary over all splits (as BEAT), computes the norm
 - test: whole files, batch size 1.
 
 Batch keys: pose (B, T, 141) normalised, positions (B, T, 47, 3) cm, face (B, T, F) normalised, audio (B, S) raw
-16 kHz, audio_features (B, T, D), word / emotion (B, T) int64, semantic (B, T) float32, speaker (B,) int64.
+16 kHz, audio_features (B, T, D) standardised per column (train-split ``feature_stats``), word / emotion (B, T)
+int64, semantic (B, T) float32, speaker (B,) int64.
 
 Deviations (fidelity notes): blank word marks (``""`` as well as BEAT's ``" "``) map to PAD; the train loader drops
 its last partial batch (BEAT's ``drop_last``) only when at least one full batch exists, so tiny corpora still train.
@@ -26,7 +27,7 @@ from hipkit.audio.base import AudioEncoder
 from hipkit.audio.text import PAD, UNK, Vocabulary
 from hipkit.data.annotations import FaceTrack, face_names_for
 from hipkit.data.cache import PreprocessCache
-from hipkit.data.normalization import NormStats, StatsInput, compute_norm_stats
+from hipkit.data.normalization import NormStats, StatsInput, compute_norm_stats, feature_stats
 from hipkit.data.prepare import BEAT_4_ENGLISH, POSE_FPS, PreparedCorpus, default_audio_encoder, prepare
 from hipkit.data.synth import DEFAULT_MINUTES
 from hipkit.data.windows import Track, Windows, WholeFiles
@@ -93,6 +94,7 @@ class BeatDataModule(L.LightningDataModule):
         self._corpus: PreparedCorpus | None = None
         self._datasets: dict[str, Dataset] = {}
         self._stats: NormStats | None = None
+        self._feature_stats: tuple[np.ndarray, np.ndarray] | None = None
         self._vocab: Vocabulary | None = None
         self._face_names: list[str] | None = None
 
@@ -122,13 +124,16 @@ class BeatDataModule(L.LightningDataModule):
             raise ValueError(f"official normalisation statistics have std 0 at {zero} (constant channels would give "
                              "inf/NaN, as in BEAT); use norm: corrected, which clamps std to >= 1e-8")
         stats = {k: getattr(self._stats, k).numpy() for k in ("pose_mean", "pose_std", "face_mean", "face_std")}
+        self._feature_stats = feature_stats(arrays["audio_features"] for take, arrays in loaded
+                                            if take.split == "train")
+        feature_mean, feature_std = self._feature_stats
         tracks: dict[str, list[tuple[Track, np.ndarray]]] = {"train": [], "val": [], "test": []}
         for (take, arrays), face in zip(loaded, faces):
             frames = {
                 "pose": ((arrays["pose"] - stats["pose_mean"]) / stats["pose_std"]).astype(np.float32),
                 "positions": arrays["positions"],
                 "face": ((face - stats["face_mean"]) / stats["face_std"]).astype(np.float32),
-                "audio_features": arrays["audio_features"],
+                "audio_features": ((arrays["audio_features"] - feature_mean) / feature_std).astype(np.float32),
                 "word": word_ids(arrays["transcript"], arrays["word_interval"], self._vocab),
                 "emotion": arrays["emotion"].astype(np.int64),
                 "semantic": arrays["semantic"].astype(np.float32),
@@ -175,6 +180,12 @@ class BeatDataModule(L.LightningDataModule):
     def stats(self) -> NormStats:
         self._dataset("train")
         return self._stats
+
+    @property
+    def audio_feature_stats(self) -> tuple[np.ndarray, np.ndarray]:
+        """(mean (D,), std (D,)) of the raw audio features over the train split; batches hold (x - mean) / std."""
+        self._dataset("train")
+        return self._feature_stats
 
     @property
     def vocab(self) -> Vocabulary:

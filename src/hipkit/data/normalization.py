@@ -11,6 +11,10 @@ slightly from BEAT's released ``bvh_mean.npy``/``bvh_std.npy``.
 
 ``corrected``: train files only, every frame weighted equally, std clamped to >= 1e-8 (constant channels would
 otherwise give inf/NaN). ``NormStats.zero_std_channels`` lets callers refuse official stats that would divide by 0.
+
+``feature_stats``: per-column mean/std of the per-frame audio features over the train files (BEAT feeds raw audio
+and has no such statistics; hipkit standardises its hand-crafted features, whose raw columns span about +-500, so
+that no network sees saturating inputs).
 """
 from __future__ import annotations
 
@@ -133,6 +137,17 @@ def _to_stats(pose: tuple, face: tuple, audio: tuple, mode: str, floor: float) -
 
     return NormStats(tensor(pose[0]), tensor(np.maximum(pose[1], floor)), tensor(face[0]),
                      tensor(np.maximum(face[1], floor)), float(audio[0][0]), float(max(audio[1][0], floor)), mode)
+
+
+def feature_stats(rows: Iterable[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Per-column mean and population std (>= 1e-8) of the concatenated (N_i, D) row blocks, float32 (D,) each."""
+    moments = None
+    for block in rows:
+        new = Moments.of(block)
+        moments = new if moments is None else moments.merge(new)
+    if moments is None:
+        raise ValueError("no train files to compute audio feature statistics from")
+    return moments.mean.astype(np.float32), np.maximum(np.sqrt(moments.var), STD_FLOOR).astype(np.float32)
 
 
 def compute_norm_stats(files: Iterable[StatsInput], mode: NormMode) -> NormStats:

@@ -1,7 +1,8 @@
 """Speech -> motion with a loaded system, chunk by chunk: ``predict_motion(loaded, wave, conditions, ...)``.
 
 For each chunk (``chunk_spans``) the batch holds only what exists at generation time (docs/ARCHITECTURE.md keys):
-``audio_features`` (1, L, D) from the run's audio encoder applied to the chunk's own audio (features are computed
+``audio_features`` (1, L, D) from the run's audio encoder applied to the chunk's own audio, standardised with the
+checkpoint's train-split feature statistics as in training (features are computed
 per chunk, so memory stays bounded; the encoder's edge effects fall inside the crossfaded overlaps), ``word`` and
 ``emotion`` (1, L), ``speaker`` (1,), and ``audio`` (1, S) the chunk's raw 16 kHz samples, zero-padded to BEAT's
 window length ``floor(L / fps * 16000)`` (for CaMN-like systems). No ground-truth key (pose, positions, face,
@@ -64,6 +65,7 @@ def chunk_batch(loaded: LoadedSystem, wave: np.ndarray, conditions: Conditions, 
     first = audio_start(start, fps, SAMPLE_RATE)
     samples = wave[first:first + audio_length(length, fps, SAMPLE_RATE)]
     features = loaded.audio_encoder.encode(samples, length)
+    features = (features - loaded.data["audio_feature_mean"].numpy()) / loaded.data["audio_feature_std"].numpy()
     audio = np.zeros(audio_length(length, fps, SAMPLE_RATE), dtype=np.float32)
     audio[:len(samples)] = samples
     return {

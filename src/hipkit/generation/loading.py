@@ -22,7 +22,8 @@ import yaml
 from hipkit.audio.base import AudioEncoder
 from hipkit.systems.base import System
 
-REQUIRED_DATA = ("pose_mean", "pose_std", "face_mean", "face_std", "face_names", "vocab", "speaker_ids", "pose_fps")
+REQUIRED_DATA = ("pose_mean", "pose_std", "face_mean", "face_std", "face_names", "vocab", "speaker_ids", "pose_fps",
+                 "audio_feature_mean", "audio_feature_std")
 
 
 @dataclass

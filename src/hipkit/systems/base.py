@@ -73,11 +73,13 @@ class System(L.LightningModule):
         check_data_dims(self, datamodule)
         load_word_vectors(self, stage)
         stats, names = datamodule.stats, datamodule.face_names
+        feature_mean, feature_std = datamodule.audio_feature_stats
         self.data_info = {
             "pose_mean": stats.pose_mean, "pose_std": stats.pose_std, "face_mean": stats.face_mean,
             "face_std": stats.face_std, "audio_mean": float(stats.audio_mean), "audio_std": float(stats.audio_std),
             "norm_mode": stats.mode, "face_names": list(names), "vocab": list(datamodule.vocab.words),
             "speaker_ids": list(datamodule.speaker_ids), "pose_fps": float(datamodule.pose_fps),
+            "audio_feature_mean": torch.from_numpy(feature_mean), "audio_feature_std": torch.from_numpy(feature_std),
         }
         self.evaluations = nn.ModuleDict({
             "val": GestureEvaluation(stats, names, self.fgd, beat_align=False, mode=self.metrics_mode),
