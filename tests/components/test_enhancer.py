@@ -64,6 +64,21 @@ def test_gradients_reach_every_enhancer_parameter():
     assert missing == []
 
 
+@pytest.mark.parametrize("detach", [True, False])
+def test_parameter_loss_reaches_the_fused_features_only_without_the_detach(detach):
+    torch.manual_seed(0)
+    enhancer = PeriodicEnhancer(7, channels=3, lstm_hidden=8, experts=4, gate_hidden=8, expert_hidden=8, dropout=0.0,
+                                detach_features=detach)
+    h = torch.randn(2, 12, 7, requires_grad=True)
+    element, params = enhancer(h)
+    target = PhaseParameters(*(torch.randn(2, 12, 3) for _ in range(4)))
+    parameter_grad, = torch.autograd.grad(enhancer.loss(params, target), h, allow_unused=True, retain_graph=True)
+    element_grad, = torch.autograd.grad(element.pow(2).mean(), h)
+    assert (parameter_grad is None) == detach and element_grad.abs().sum() > 0
+    if not detach:
+        assert parameter_grad.abs().sum() > 0
+
+
 def test_wrong_input_width_is_reported():
     with pytest.raises(ValueError, match=r"h\^fus \(B, T, 7\)"):
         PeriodicEnhancer(7)(torch.randn(2, 12, 6))

@@ -14,6 +14,12 @@ Choices and fidelity notes (shared/reference/deepphase_and_moe.md §2 and §4):
   ``"phase"`` = S only (the HIP release), ``"manifold"`` = [A sin 2pi S, A cos 2pi S] (DeepPhase).
 - The periodic decoder is a (default bidirectional, directions summed) one-layer LSTM + Linear -> 4N, predicting all T
   frames at once ("multiple-frame periodic signals are simultaneously predicted").
+- Gradient path (not stated in the paper): by default (``detach_features=True``) the parameter loss trains only the
+  periodic decoder; h^fus enters it detached, and the fusion net learns from the pose loss alone (through the decoders
+  and the experts). With the parameter loss reaching h^fus, its early gradients (norm ~1 against ~0.005 for the pose
+  L1) drive the fusion LSTM to features that serve the phase targets, and the pose stops learning: on the embedded
+  corpus the predicted pose std stayed at 0.02 (normalised units) after 8 epochs, against 0.09 with the detach
+  (lr 5e-4) and 0.3 at lr 2e-3. ``detach_features=False`` trains end to end.
 - The S error is wrapped to [-0.5, 0.5) cycles (S is a phase: 0.49 and -0.49 are close); the paper writes a plain
   squared difference. Each term is a mean over (B, T, N); the paper's weight of the sum is 1.
 """
@@ -60,12 +66,14 @@ class PeriodicEnhancer(Component):
         dropout: float = 0.3,
         gate_input: Literal["symbols", "phase", "manifold"] = "symbols",
         out_dim: int = POSE_DIM,
+        detach_features: bool = True,
     ) -> None:
         super().__init__()
         gate_dims = {"symbols": 4 * channels, "phase": channels, "manifold": 2 * channels}
         if gate_input not in gate_dims:
             raise ValueError(f"gate_input must be one of {sorted(gate_dims)}, got {gate_input!r}")
         self.in_dim, self.channels, self.gate_input, self.bidirectional = in_dim, channels, gate_input, bidirectional
+        self.detach_features = detach_features
         self.periodic_decoder = nn.LSTM(in_dim, lstm_hidden, batch_first=True, bidirectional=bidirectional)
         self.parameter_head = nn.Linear(lstm_hidden, 4 * channels)
         self.gate = nn.Sequential(
@@ -79,7 +87,7 @@ class PeriodicEnhancer(Component):
 
     def predict_parameters(self, h: torch.Tensor) -> PhaseParameters:
         """h^fus (B, T, in_dim) -> predicted per-frame PhaseParameters (B, T, N) each."""
-        out, _ = self.periodic_decoder(h)
+        out, _ = self.periodic_decoder(h.detach() if self.detach_features else h)
         if self.bidirectional:
             forward, backward = out.chunk(2, dim=-1)
             out = forward + backward
