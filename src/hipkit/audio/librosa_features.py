@@ -1,8 +1,10 @@
 """The default audio encoder: MFCC (or log-mel) content features plus pitch / energy / onset prosody.
 
 Analysis (16 kHz): one STFT (``n_fft`` 512 = 32 ms, Hann, hop 160 = 10 ms, centred frames) feeds the mel
-spectrogram, the MFCCs (and their deltas), the RMS energy and the onset strength; pitch is ``librosa.yin``
-(frame 1024 = 64 ms, hop 320 = 20 ms, 65-500 Hz; pyin is ~10x slower and its voicing is not needed).
+spectrogram, the MFCCs (and their deltas), the RMS energy and the onset strength; pitch is ``librosa.yin`` on the
+wave decimated to 8 kHz (``scipy.signal.resample_poly``, its anti-alias filter; 65-500 Hz is far below 4 kHz), frame
+512 = 64 ms, hop 160 = 20 ms. At 8 kHz yin costs 0.044 s per minute of audio against 0.135 s at 16 kHz with the same
+frame and hop durations (2 cores); pyin is ~10x slower still and its voicing is not needed.
 Each grid is mapped to the pose frames ``t / fps`` by a box mean of one pose period
 (``hipkit.audio.resample``), because 16000 / 15 is not an integer hop.
 
@@ -21,14 +23,16 @@ from typing import Literal
 
 import librosa
 import numpy as np
+from scipy import signal
 
 from hipkit.audio.base import AudioEncoder
 from hipkit.audio.resample import resample_to_pose_frames
 
 N_FFT = 512
 HOP = 160
-PITCH_FRAME = 1024
-PITCH_HOP = 320
+PITCH_RATE = 8000
+PITCH_FRAME = 512
+PITCH_HOP = 160
 PROSODY_DIM = 3
 _TINY = 1e-10
 
@@ -94,7 +98,8 @@ class LibrosaFeatures(AudioEncoder):
     def settings(self) -> dict:
         return super().settings() | {
             "content": self.content, "n_mfcc": self.n_mfcc, "deltas": self.deltas, "n_mels": self.n_mels,
-            "prosody": self.prosody, "n_fft": N_FFT, "hop": HOP, "pitch_frame": PITCH_FRAME, "pitch_hop": PITCH_HOP,
+            "prosody": self.prosody, "n_fft": N_FFT, "hop": HOP, "pitch_rate": PITCH_RATE,
+            "pitch_frame": PITCH_FRAME, "pitch_hop": PITCH_HOP,
         }
 
     def encode(self, wave: np.ndarray, n_frames: int) -> np.ndarray:
@@ -119,7 +124,11 @@ class LibrosaFeatures(AudioEncoder):
         fine = np.concatenate(columns, axis=0).T  # (K, D - 1 or D), frame k centred at k * HOP
         out = resample_to_pose_frames(fine, 0.0, HOP / sr, n_frames, self.fps)
         if self.prosody:
-            f0 = librosa.yin(y=wave, fmin=65.0, fmax=500.0, sr=sr, frame_length=PITCH_FRAME, hop_length=PITCH_HOP)
-            pitch = resample_to_pose_frames(np.log(f0)[:, None], 0.0, PITCH_HOP / sr, n_frames, self.fps)
+            decimated = signal.resample_poly(wave, PITCH_RATE, sr).astype(np.float32)
+            if decimated.size < PITCH_FRAME:
+                decimated = np.pad(decimated, (0, PITCH_FRAME - decimated.size))
+            f0 = librosa.yin(y=decimated, fmin=65.0, fmax=500.0, sr=PITCH_RATE, frame_length=PITCH_FRAME,
+                             hop_length=PITCH_HOP)
+            pitch = resample_to_pose_frames(np.log(f0)[:, None], 0.0, PITCH_HOP / PITCH_RATE, n_frames, self.fps)
             out = np.concatenate([out[:, : -2], pitch, out[:, -2:]], axis=1)
         return out
