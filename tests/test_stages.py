@@ -58,6 +58,24 @@ def test_stage_is_trained_once_reused_and_frozen(tmp_path, capsys):
     assert len(stage_dirs(tmp_path)) == 2
 
 
+def test_changed_audio_encoder_settings_retrain_the_stage(tmp_path, capsys, monkeypatch):
+    import toy_system
+
+    class Encoder:
+        hop = 160
+
+        def settings(self):
+            return {"hop": self.hop}
+
+    monkeypatch.setattr(toy_system.ToyData, "audio_encoder", Encoder(), raising=False)
+    fit(tmp_path)
+    fit(tmp_path, name="same")
+    assert "[stage encoder] reused" in capsys.readouterr().out
+    monkeypatch.setattr(Encoder, "hop", 320)  # e.g. a new hipkit default: same config, other features
+    fit(tmp_path, name="other_features")
+    assert "[stage encoder] training" in capsys.readouterr().out and len(stage_dirs(tmp_path)) == 2
+
+
 def test_killed_stage_resumes_from_its_last_checkpoint(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("TOY_FAIL_AT_STEP", "9")  # 4 steps per epoch: killed in the third epoch
     with pytest.raises((KeyboardInterrupt, SystemExit)):

@@ -91,6 +91,9 @@ class HipkitCLI(LightningCLI):
             return
         section = self._section()
         data_config = _plain(section["data"])
+        encoder = getattr(self.datamodule, "audio_encoder", None)
+        if encoder is not None:  # its effective settings (defaults and constants included) change what stages see
+            data_config["audio_encoder_settings"] = encoder.settings()
         stage_settings = section.get("stages") or {}
         for name, component in self.model.stages().items():
             if name in self.model.stage_checkpoints:
