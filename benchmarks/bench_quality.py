@@ -4,14 +4,21 @@
 
 Prints, on the test split (whole files, BEAT's protocol):
 - FGD / SRGR / Diversity / BeatAlign / LAD / FAD of the run's model;
-- FGD of two references: a constant mean pose, and real training motion paired with the wrong (test) audio;
+- FGD of three references: a constant mean pose, real training motion paired with the wrong (test) audio, and,
+  on the embedded corpus, "same speech, motion redrawn": each test take's motion synthesised again from the same
+  speech timeline (same words, accents, gestures and emotion) with fresh random draws for what speech does not
+  determine (the periodic phases, their drift, the noise). That is a sample of the true motion given the speech,
+  i.e. what a perfect speech-driven generator would output; its FGD is the floor for any model of this corpus;
 - BeatAlign of the generated motion vs the same motion shifted in time against its audio;
 - LAD of the face generator vs a constant mean face.
 """
 from __future__ import annotations
 
 import argparse
+import tempfile
 from pathlib import Path
+
+import numpy as np
 
 import torch
 import yaml
@@ -34,6 +41,25 @@ def build_datamodule(config_path: Path):
     dm.setup("fit")
     dm.setup("test")
     return dm
+
+
+def redrawn_motion(dm, stem: str, folder: Path) -> np.ndarray:
+    """(N, 141) normalised pose of embedded test take ``stem`` synthesised again from its speech timeline with
+    another motion random stream (``synthesize_take`` draws the timeline from stream 0 and the motion from 2)."""
+    from hipkit.data.beat import MOTION_FPS, read_beat_pose
+    from hipkit.data.bvh import write_bvh
+    from hipkit.data.synth import motion, rest_pose, styles, takes, timeline
+
+    plan = next(p for p in takes.plan_corpus(dm.synth_minutes) if p.stem == stem)
+    speaker, emotion = styles.SPEAKER_STYLES[plan.speaker], styles.EMOTION_STYLES[plan.emotion]
+    streams = np.random.SeedSequence([dm.seed, plan.speaker, plan.kind, plan.take]).spawn(5)
+    speech = timeline.make_timeline(np.random.default_rng(streams[0]), plan.duration, speaker, emotion,
+                                    conversation=plan.kind == 1)
+    rows = motion.synthesize_motion(np.random.default_rng(streams[4]), speech, plan.speaker, speaker, emotion)
+    path = folder / f"{stem}.bvh"
+    write_bvh(path, rest_pose.beat_skeleton(speaker.body_scale), rows, 1.0 / MOTION_FPS)
+    pose = torch.from_numpy(read_beat_pose(path, source_fps=MOTION_FPS)[0]).float()
+    return dm.stats.normalize_pose(pose)
 
 
 def score(system, dm, make_output) -> dict[str, float]:
@@ -65,6 +91,13 @@ def main() -> None:
         reps = -(-frames // len(poses))
         return {"pose": poses.repeat(reps, 1)[:frames][None].float()}
 
+    test_stems = [track.name for track in dm.test_dataloader().dataset.tracks]
+    scratch = Path(tempfile.mkdtemp(prefix="hipkit-redrawn-"))
+
+    def redrawn(i, batch):
+        pose = redrawn_motion(dm, test_stems[i], scratch)[: batch["pose"].shape[1]]
+        return {"pose": pose[None]}
+
     shift = round(args.shift * dm.pose_fps)
     outputs = {}
 
@@ -80,6 +113,7 @@ def main() -> None:
         type(system).__name__: score(system, dm, cached_model),
         "mean pose": score(system, dm, mean_pose),
         "real motion, wrong audio": score(system, dm, wrong_audio),
+        "same speech, motion redrawn": score(system, dm, redrawn),
         f"generated, shifted {args.shift:g} s": score(system, dm, shifted),
     }
     names = sorted({k for r in rows.values() for k in r})
