@@ -7,6 +7,9 @@ seed_everything: 0
 trainer:
   max_epochs: 40
   log_every_n_steps: 5
+  callbacks:  # a rendered validation clip (MP4 with audio), Fig. 2 and Fig. 7 pictures, logged to wandb
+    - class_path: hipkit.export.callback.VideoLoggingCallback
+      init_args: {every_n_epochs: 20}
 stages:
   fgd: {max_epochs: 15, log_every_n_steps: 5}
   pd: {max_epochs: 30, log_every_n_steps: 5}

@@ -36,3 +36,11 @@ def test_variant_over_hip_full_instantiates(variant, tmp_path):
     else:
         channels = int(variant.stem[1:])
         assert model.pd.channels == channels == model.enhancer.channels
+
+
+def test_main_recipe_logs_a_rendered_validation_clip(tmp_path):
+    from hipkit.export.callback import VideoLoggingCallback
+
+    cli = build(tmp_path, RECIPES / "hip_full.yaml")
+    (callback,) = [c for c in cli.trainer.callbacks if isinstance(c, VideoLoggingCallback)]
+    assert callback.every_n_epochs == 20
