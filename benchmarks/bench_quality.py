@@ -4,11 +4,13 @@
 
 Prints, on the test split (whole files, BEAT's protocol):
 - FGD / SRGR / Diversity / BeatAlign / LAD / FAD of the run's model;
-- FGD of three references: a constant mean pose, real training motion paired with the wrong (test) audio, and,
+- FGD of the references: a constant mean pose, real training motion paired with the wrong (test) audio, and,
   on the embedded corpus, "same speech, motion redrawn": each test take's motion synthesised again from the same
   speech timeline (same words, accents, gestures and emotion) with fresh random draws for what speech does not
   determine (the periodic phases, their drift, the noise). That is a sample of the true motion given the speech,
-  i.e. what a perfect speech-driven generator would output; its FGD is the floor for any model of this corpus;
+  i.e. what a perfect speech-driven generator would output (FGD near 0 up to sampling noise); and "mean of N
+  redraws" (``--redraws``, default 8), the Monte-Carlo conditional mean E[motion | speech]: what a perfect
+  deterministic regression model (HIP is one: it does not sample) converges to under an L2 loss;
 - BeatAlign of the generated motion vs the same motion shifted in time against its audio;
 - LAD of the face generator vs a constant mean face.
 """
@@ -43,27 +45,28 @@ def build_datamodule(config_path: Path):
     return dm
 
 
-def redrawn_motion(dm, stem: str, folder: Path) -> np.ndarray:
+def redrawn_motion(dm, stem: str, folder: Path, draw: int = 0) -> np.ndarray:
     """(N, 141) normalised pose of embedded test take ``stem`` synthesised again from its speech timeline with
-    another motion random stream (``synthesize_take`` draws the timeline from stream 0 and the motion from 2)."""
+    another motion random stream, number ``draw`` (``synthesize_take`` draws the timeline from stream 0 and the motion
+    from stream 2; redraws use streams 4, 5, ...)."""
     from hipkit.data.beat import MOTION_FPS, read_beat_pose
     from hipkit.data.bvh import write_bvh
     from hipkit.data.synth import motion, rest_pose, styles, takes, timeline
 
     plan = next(p for p in takes.plan_corpus(dm.synth_minutes) if p.stem == stem)
     speaker, emotion = styles.SPEAKER_STYLES[plan.speaker], styles.EMOTION_STYLES[plan.emotion]
-    streams = np.random.SeedSequence([dm.seed, plan.speaker, plan.kind, plan.take]).spawn(5)
+    streams = np.random.SeedSequence([dm.seed, plan.speaker, plan.kind, plan.take]).spawn(5 + draw)
     speech = timeline.make_timeline(np.random.default_rng(streams[0]), plan.duration, speaker, emotion,
                                     conversation=plan.kind == 1)
-    rows = motion.synthesize_motion(np.random.default_rng(streams[4]), speech, plan.speaker, speaker, emotion)
+    rows = motion.synthesize_motion(np.random.default_rng(streams[4 + draw]), speech, plan.speaker, speaker, emotion)
     path = folder / f"{stem}.bvh"
     write_bvh(path, rest_pose.beat_skeleton(speaker.body_scale), rows, 1.0 / MOTION_FPS)
     pose = torch.from_numpy(read_beat_pose(path, source_fps=MOTION_FPS)[0]).float()
     return dm.stats.normalize_pose(pose)
 
 
-def score(system, dm, make_output) -> dict[str, float]:
-    evaluation = GestureEvaluation(dm.stats, dm.face_names, system.fgd, beat_align=True, mode=system.metrics_mode)
+def score(system, dm, make_output, mode: str) -> dict[str, float]:
+    evaluation = GestureEvaluation(dm.stats, dm.face_names, system.fgd, beat_align=True, mode=mode)
     for i, batch in enumerate(dm.test_dataloader()):
         evaluation.update(make_output(i, batch), batch)
     return evaluation.compute()
@@ -73,6 +76,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--run", type=Path, required=True, help="run folder with config.yaml and checkpoints/")
     parser.add_argument("--shift", type=float, default=0.5, help="time shift (s) of the BeatAlign reference")
+    parser.add_argument("--metrics_mode", choices=["official", "corrected"], default=None,
+                        help="metric variants (default: the run's metrics_mode); e.g. corrected BeatAlign scores hands")
+    parser.add_argument("--redraws", type=int, default=8, help="motion redraws averaged for the conditional mean")
     args = parser.parse_args()
     loaded = load_system(args.run / "checkpoints" / "last.ckpt", args.run / "config.yaml")
     system, dm = loaded.system, build_datamodule(args.run / "config.yaml")
@@ -98,6 +104,12 @@ def main() -> None:
         pose = redrawn_motion(dm, test_stems[i], scratch)[: batch["pose"].shape[1]]
         return {"pose": pose[None]}
 
+    def conditional_mean(i, batch):
+        draws = [redrawn_motion(dm, test_stems[i], scratch, k)[: batch["pose"].shape[1]] for k in range(args.redraws)]
+        return {"pose": torch.stack(draws).mean(0)[None]}
+
+    mode = args.metrics_mode or system.metrics_mode
+    print(f"metrics_mode: {mode}")
     shift = round(args.shift * dm.pose_fps)
     outputs = {}
 
@@ -110,11 +122,12 @@ def main() -> None:
         return outputs[i]
 
     rows = {
-        type(system).__name__: score(system, dm, cached_model),
-        "mean pose": score(system, dm, mean_pose),
-        "real motion, wrong audio": score(system, dm, wrong_audio),
-        "same speech, motion redrawn": score(system, dm, redrawn),
-        f"generated, shifted {args.shift:g} s": score(system, dm, shifted),
+        type(system).__name__: score(system, dm, cached_model, mode),
+        "mean pose": score(system, dm, mean_pose, mode),
+        "real motion, wrong audio": score(system, dm, wrong_audio, mode),
+        "same speech, motion redrawn": score(system, dm, redrawn, mode),
+        f"mean of {args.redraws} redraws": score(system, dm, conditional_mean, mode),
+        f"generated, shifted {args.shift:g} s": score(system, dm, shifted, mode),
     }
     names = sorted({k for r in rows.values() for k in r})
     print(f"{'':28s}" + "".join(f"{n:>11s}" for n in names))
