@@ -31,3 +31,32 @@ def test_setup_loads_fasttext_rows_of_found_words_and_skips_frozen_modules(tmp_p
     frozen._trainer = SimpleNamespace(datamodule=SimpleNamespace(vocab=vocab))
     frozen.setup("fit")
     assert torch.equal(frozen.conditions.words.embedding.weight, kept)
+
+
+def test_datamodule_vectors_initialise_embeddings_without_their_own_path(tmp_path):
+    import pytest
+
+    from hipkit.components.text_tcn import TextEncoderTCN
+
+    vec = tmp_path / "corpus.vec"
+    write_vec(vec, {"hello": [1.0, 2.0, 3.0]})
+    vocab = Vocabulary(["hello", "world"])
+    data = SimpleNamespace(vocab=vocab, word_vectors=vec)
+    text = TextEncoderTCN(vocab_size=8, word_dim=3, hidden=4, levels=1, out_dim=2)
+    text._trainer = SimpleNamespace(datamodule=data)
+    text.setup("fit")
+    assert torch.equal(text.words.embedding.weight[vocab.index("hello")], torch.tensor([1.0, 2.0, 3.0]))
+
+    own = tmp_path / "own.vec"
+    write_vec(own, {"hello": [4.0, 5.0, 6.0]})
+    fusion = FusionNet(audio_dim=4, vocab_size=8, word_dim=3, fasttext_path=own)  # its own file wins
+    fusion._trainer = SimpleNamespace(datamodule=data)
+    fusion.setup("fit")
+    assert torch.equal(fusion.conditions.words.embedding.weight[vocab.index("hello")], torch.tensor([4.0, 5.0, 6.0]))
+
+    narrow = FusionNet(audio_dim=4, vocab_size=8, word_dim=2)
+    kept = narrow.conditions.words.embedding.weight.detach().clone()
+    narrow._trainer = SimpleNamespace(datamodule=data)
+    with pytest.warns(UserWarning, match="3-d vectors but ConditionEncoder embeds words in 2 dims"):
+        narrow.setup("fit")
+    assert torch.equal(narrow.conditions.words.embedding.weight, kept)

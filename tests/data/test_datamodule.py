@@ -160,3 +160,26 @@ def test_yaml_config_builds_the_module_with_an_encoder(tmp_path):
     module = parser.instantiate(parser.parse_args(["--config", str(config)])).data
     assert module.root == tmp_path / "raw" and module.max_files == 2 and module.norm == "corrected"
     assert module.audio_dim == 24 and module.face_dims == 51 and module.speaker_ids == [2, 4, 6, 8]
+
+
+def test_word_vectors_default_to_the_corpus_file_or_an_explicit_one(embedded, tmp_path):
+    assert embedded.word_vectors == embedded.root / "word_vectors.vec" and embedded.word_vectors.is_file()
+    explicit = tmp_path / "crawl.vec"
+    explicit.write_text("1 3\nhello 1 2 3\n")
+    assert BeatDataModule(root=tmp_path / "none", word_vectors=explicit).word_vectors == explicit
+    assert BeatDataModule(root=tmp_path / "none").word_vectors is None
+    with pytest.raises(FileNotFoundError, match="missing.vec not found"):
+        BeatDataModule(root=embedded.root, word_vectors=tmp_path / "missing.vec").word_vectors
+
+
+def test_an_embedded_corpus_without_word_vectors_is_completed_by_prepare(tmp_path):
+    from hipkit.data.prepare import ensure_corpus
+
+    root = synthesize(tmp_path / "corpus", minutes=0.3, seed=0, progress=False)
+    vectors = root / "word_vectors.vec"
+    content = vectors.read_bytes()
+    vectors.unlink()  # what an earlier hipkit wrote
+    ensure_corpus(root, synthesize_if_missing=False, synth_minutes=0.3, seed=0)
+    assert not vectors.exists()  # told not to synthesise: left as found
+    ensure_corpus(root, synthesize_if_missing=True, synth_minutes=0.3, seed=0)
+    assert vectors.read_bytes() == content

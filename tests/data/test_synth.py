@@ -13,7 +13,7 @@ import soundfile
 
 from hipkit.data.bvh import read_bvh
 from hipkit.data.skeleton import JOINT_INDEX, JOINTS, ROTATION_COLUMN
-from hipkit.data.synth import DEFAULT_MINUTES, MANIFEST, synthesize
+from hipkit.data.synth import DEFAULT_MINUTES, MANIFEST, WORD_VECTORS, synthesize
 from hipkit.data.synth import motion as synth_motion
 from hipkit.data.synth import speech, styles, takes, timeline
 
@@ -71,7 +71,7 @@ def face_weights(base: Path) -> tuple[list[str], np.ndarray, np.ndarray]:
 
 
 def test_layout_follows_beat_naming(corpus):
-    files = [p for p in corpus.rglob("*") if p.is_file() and p.name != MANIFEST]
+    files = [p for p in corpus.rglob("*") if p.is_file() and p.name not in (MANIFEST, WORD_VECTORS)]
     assert {p.parent.name for p in files} == {"2", "4", "6", "8"}
     by_stem: dict[Path, set[str]] = {}
     for path in files:
@@ -82,6 +82,22 @@ def test_layout_follows_beat_naming(corpus):
         by_stem.setdefault(path.with_suffix(""), set()).add(path.suffix)
     assert all(exts == EXTENSIONS for exts in by_stem.values())
     assert len(by_stem) == 12
+
+
+def test_word_vectors_load_as_fasttext_and_cluster_by_gesture_class(corpus):
+    from hipkit.audio.text import Vocabulary, read_fasttext_vectors
+    from hipkit.data.synth.word_vectors import word_classes
+
+    classes = word_classes()
+    vocab = Vocabulary.build([[w for words in classes.values() for w in words]])
+    found = read_fasttext_vectors(corpus / WORD_VECTORS, vocab, 300)
+    assert len(found) == len(vocab) - 4 == 382  # every word but the 4 specials
+    vector = {vocab.word(i): v / v.norm() for i, v in found.items()}
+    for name, words in classes.items():
+        other = next(w for n, ws in classes.items() if n != name for w in ws)
+        within = float(vector[words[0]] @ vector[words[1]])
+        across = float(vector[words[0]] @ vector[other])
+        assert 0.5 < within < 0.8 and abs(across) < 0.25, name  # 0.64 expected within, ~0 across
 
 
 def test_tiny_corpus_has_every_split(corpus):

@@ -102,6 +102,15 @@ class Vocabulary:
         return cls(data["words"])
 
 
+def fasttext_dim(path: str | Path) -> int:
+    """The vector length stated on the first line (``<count> <dim>``) of a fastText ``.vec`` file."""
+    with Path(path).open(encoding="utf-8", errors="replace") as f:
+        header = f.readline().split()
+    if len(header) != 2 or not all(h.isdigit() for h in header):
+        raise ValueError(f"{path}: first line must be '<count> <dim>' (fastText .vec), got {' '.join(header)!r}")
+    return int(header[1])
+
+
 def read_fasttext_vectors(path: str | Path, vocab: Vocabulary, dim: int) -> dict[int, torch.Tensor]:
     """Vectors of the vocabulary's words from a fastText ``.vec`` text file (first line ``count dim``).
 

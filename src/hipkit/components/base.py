@@ -11,9 +11,10 @@ class Component(L.LightningModule):
 
 
 def load_word_vectors(module: L.LightningModule, stage: str) -> None:
-    """Before fitting, set fastText word vectors from the DataModule's vocabulary where a recipe names a ``.vec``."""
+    """Before fitting, set fastText word vectors for the DataModule's vocabulary: from each component's
+    ``fasttext_path``, else from the DataModule's ``word_vectors`` (the embedded corpus ships one)."""
     from hipkit.components.conditions import init_word_vectors
 
     datamodule = module.trainer.datamodule if module._trainer is not None else None
     if stage == "fit" and datamodule is not None and hasattr(datamodule, "vocab"):
-        init_word_vectors(module, datamodule.vocab)
+        init_word_vectors(module, datamodule.vocab, getattr(datamodule, "word_vectors", None))

@@ -5,17 +5,19 @@ Embedding (B, 8) repeated over T. Output: their concatenation (B, T, word_dim + 
 
 The paper encodes ID and emotion "into R^{8 x T}" and "the transcript is also encoded", without naming layers; plain
 embedding tables are used here (CaMN adds small MLP/conv layers after them). ``WordEmbedding`` starts random
-(trainable); with ``fasttext_path`` (a local ``.vec`` file) its rows are set from fastText once the corpus
-vocabulary is known: ``init_word_vectors`` runs in the ``setup`` of every component and system.
+(trainable); with ``fasttext_path`` (a local ``.vec`` file), or else the DataModule's ``word_vectors``, its rows are
+set from fastText once the corpus vocabulary is known: ``init_word_vectors`` runs in the ``setup`` of every component
+and system.
 """
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import torch
 from torch import nn
 
-from hipkit.audio.text import Vocabulary, WordEmbedding
+from hipkit.audio.text import Vocabulary, WordEmbedding, fasttext_dim
 
 
 class ConditionEncoder(nn.Module):
@@ -44,10 +46,21 @@ class ConditionEncoder(nn.Module):
         return torch.cat([self.words(word), self.emotions(emotion), speaker_code], dim=-1)
 
 
-def init_word_vectors(model: nn.Module, vocab: Vocabulary) -> None:
-    """Load fastText vectors into every trainable ``ConditionEncoder`` of ``model`` that names a ``.vec`` file
-    (frozen, pre-trained stages keep their learned embeddings)."""
+def init_word_vectors(model: nn.Module, vocab: Vocabulary, default_path: Path | None = None) -> None:
+    """Load fastText vectors into every trainable word embedding of ``model`` (a ``ConditionEncoder``'s or a text
+    encoder's ``words``): from the module's own ``fasttext_path``, else from ``default_path`` when the vector length
+    matches (otherwise a warning: the embedding stays random). Frozen, pre-trained stages keep their embeddings."""
     for module in model.modules():
-        if isinstance(module, ConditionEncoder) and module.fasttext_path is not None \
-                and module.words.embedding.weight.requires_grad:
-            module.words.load_fasttext(module.fasttext_path, vocab)
+        words = getattr(module, "words", None)
+        if not isinstance(words, WordEmbedding) or not words.embedding.weight.requires_grad:
+            continue
+        own = getattr(module, "fasttext_path", None)
+        if own is not None:
+            words.load_fasttext(own, vocab)
+        elif default_path is not None:
+            if fasttext_dim(default_path) != words.dim:
+                warnings.warn(f"{default_path} holds {fasttext_dim(default_path)}-d vectors but "
+                              f"{type(module).__name__} embeds words in {words.dim} dims: its embedding stays random",
+                              stacklevel=2)
+                continue
+            words.load_fasttext(default_path, vocab)

@@ -6,8 +6,8 @@ dropout 0.3) -> Linear(hidden -> out_dim). One word id per pose frame.
 
 This is the causal TCN of Bai et al. (2018) that BEAT uses (left context only, the "chomp" realised as left
 padding); hipkit's ``components.tcn.TCN`` is the symmetric, non-normalised variant used by HIP's decoders.
-Fidelity note: BEAT initialises the embedding from fastText (300-d); here it starts random unless a caller builds
-``WordEmbedding(..., fasttext_path=, vocab=)`` (see ``hipkit.audio.text``).
+Fidelity note: BEAT initialises the embedding from fastText (300-d); here from the DataModule's ``word_vectors``
+(``hipkit.components.conditions.init_word_vectors``; BEAT's fastText file, or the embedded corpus' stand-in).
 """
 from __future__ import annotations
 

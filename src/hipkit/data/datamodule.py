@@ -29,7 +29,7 @@ from hipkit.data.annotations import FaceTrack, face_names_for
 from hipkit.data.cache import PreprocessCache
 from hipkit.data.normalization import NormStats, StatsInput, compute_norm_stats, feature_stats
 from hipkit.data.prepare import BEAT_4_ENGLISH, POSE_FPS, PreparedCorpus, default_audio_encoder, prepare
-from hipkit.data.synth import DEFAULT_MINUTES
+from hipkit.data.synth import DEFAULT_MINUTES, WORD_VECTORS
 from hipkit.data.windows import Track, Windows, WholeFiles
 
 
@@ -56,6 +56,9 @@ class BeatDataModule(L.LightningDataModule):
         norm: ``official`` (BEAT's pooled stats over all splits) or ``corrected`` (train only, std >= 1e-8).
         skip_bad: skip and report bad files instead of stopping at the first.
         max_files: keep only the first N takes of each (speaker, split) (tiny test runs).
+        word_vectors: a fastText ``.vec`` file (e.g. BEAT's crawl-300d-2M.vec) that initialises every trainable
+            word embedding whose component names no ``fasttext_path`` of its own; None = ``<root>/word_vectors.vec``
+            when the root holds one (the embedded corpus does), else none.
     """
 
     def __init__(
@@ -75,6 +78,7 @@ class BeatDataModule(L.LightningDataModule):
         norm: Literal["official", "corrected"] = "official",
         skip_bad: bool = False,
         max_files: int | None = None,
+        word_vectors: Path | None = None,
     ) -> None:
         super().__init__()
         if face_dims not in (51, 52):
@@ -90,6 +94,7 @@ class BeatDataModule(L.LightningDataModule):
         self.face_dims, self.pose_length, self.stride = face_dims, pose_length, stride
         self.batch_size, self.num_workers = batch_size, num_workers
         self.norm, self.skip_bad, self.max_files = norm, skip_bad, max_files
+        self._word_vectors = None if word_vectors is None else Path(word_vectors)
         self.audio_encoder = audio_encoder or default_audio_encoder()
         self._corpus: PreparedCorpus | None = None
         self._datasets: dict[str, Dataset] = {}
@@ -180,6 +185,16 @@ class BeatDataModule(L.LightningDataModule):
     def stats(self) -> NormStats:
         self._dataset("train")
         return self._stats
+
+    @property
+    def word_vectors(self) -> Path | None:
+        """The fastText ``.vec`` file for word embeddings (see the ``word_vectors`` argument), or None."""
+        if self._word_vectors is not None:
+            if not self._word_vectors.is_file():
+                raise FileNotFoundError(f"word_vectors {self._word_vectors} not found (a fastText .vec text file)")
+            return self._word_vectors
+        shipped = self.root / WORD_VECTORS
+        return shipped if shipped.is_file() else None
 
     @property
     def audio_feature_stats(self) -> tuple[np.ndarray, np.ndarray]:

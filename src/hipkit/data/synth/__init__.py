@@ -31,6 +31,8 @@ Generative process (per file; every random draw comes from ``SeedSequence([seed,
    sync), plosive closures, blinks, gaze wander, brow raises on emphasis events, emotion baseline expressions.
 7. **Annotations** (``writers``): emotion CSV (one interval, score = class), semantic TXT (gesture intervals and
    codes), TextGrid (word tier).
+8. **Word vectors** (``word_vectors``): ``<out>/word_vectors.vec``, fastText-format 300-d vectors of the vocabulary
+   whose words cluster by class (function, content, deictic, iconic, metaphoric), the stand-in for fastText.
 
 Speaker styles (``styles``): voice pitch and range, tempo, loudness, formant scale, body size, dominant hand, sway
 and arm frequencies, gesture size, beat rate, facial expressiveness, pause length. Emotion styles modulate voice
@@ -56,13 +58,16 @@ from .speech import SAMPLE_RATE, synthesize_speech
 from .styles import EMOTION_STYLES, EMOTIONS, SPEAKER_STYLES
 from .takes import TakePlan, plan_corpus
 from .timeline import make_timeline
-from .writers import write_emotion_csv, write_face_json, write_semantic_txt, write_textgrid, write_wav
+from .word_vectors import word_vectors
+from .writers import (write_emotion_csv, write_face_json, write_semantic_txt, write_textgrid, write_wav,
+                      write_word_vectors)
 
-__all__ = ["DEFAULT_MINUTES", "EXTENSIONS", "MANIFEST", "VERSION", "synthesize", "synthesize_take"]
+__all__ = ["DEFAULT_MINUTES", "EXTENSIONS", "MANIFEST", "VERSION", "WORD_VECTORS", "synthesize", "synthesize_take"]
 
 VERSION = 1
 DEFAULT_MINUTES = 14.0
 MANIFEST = "synth.json"
+WORD_VECTORS = "word_vectors.vec"
 EXTENSIONS = (".bvh", ".json", ".wav", ".TextGrid", ".csv", ".txt")
 
 
@@ -90,7 +95,7 @@ def synthesize(out: str | Path, minutes: float = DEFAULT_MINUTES, seed: int = 0,
     out = Path(out)
     wanted = {"generator": "hipkit.data.synth", "version": VERSION, "seed": int(seed), "minutes": float(minutes)}
     plans = plan_corpus(minutes)
-    files = [f"{p.speaker}/{p.stem}{ext}" for p in plans for ext in EXTENSIONS]
+    files = [f"{p.speaker}/{p.stem}{ext}" for p in plans for ext in EXTENSIONS] + [WORD_VECTORS]
     manifest = out / MANIFEST
     if manifest.exists():
         try:
@@ -106,6 +111,7 @@ def synthesize(out: str | Path, minutes: float = DEFAULT_MINUTES, seed: int = 0,
     out.mkdir(parents=True, exist_ok=True)
     for plan in tqdm(plans, desc="synthesising BEAT-format corpus", unit="take", disable=not progress):
         synthesize_take(out, plan, seed)
+    write_word_vectors(out / WORD_VECTORS, word_vectors(seed))
     takes = [{"stem": p.stem, "speaker": p.speaker, "split": p.split, "emotion": p.emotion, "seconds": p.duration}
              for p in plans]
     atomic_write_text(manifest, json.dumps({**wanted, "takes": takes, "files": files}, indent=1) + "\n")

@@ -7,6 +7,7 @@
   (**Assumption**: the first column holds the emotion's name; the format only fixes that the score is the class.)
 - ``write_semantic_txt``: tab-separated ``<code> start end duration score keyword`` per gesture, no header.
 - ``write_wav``: 16-bit PCM mono WAV via soundfile.
+- ``write_word_vectors``: fastText ``.vec`` text (first line ``<count> <dim>``, then ``word v1 ... v_dim``).
 """
 from __future__ import annotations
 
@@ -63,3 +64,12 @@ def write_wav(path: Path, audio: np.ndarray, sample_rate: int) -> None:
     """(N,) float audio in [-1, 1] -> 16-bit PCM mono WAV."""
     with atomic_path(path) as temp:
         soundfile.write(temp, audio, sample_rate, subtype="PCM_16", format="WAV")
+
+
+def write_word_vectors(path: Path, vectors: dict[str, np.ndarray]) -> None:
+    """``{word: (dim,)}`` -> a fastText ``.vec`` file, values with 5 decimals."""
+    dims = {len(v) for v in vectors.values()}
+    if len(dims) != 1:
+        raise ValueError(f"write_word_vectors({path}): vectors of different lengths {sorted(dims)}")
+    lines = [f"{word} " + " ".join(f"{x:.5f}" for x in vector) for word, vector in vectors.items()]
+    atomic_write_text(path, f"{len(lines)} {dims.pop()}\n" + "\n".join(lines) + "\n")
