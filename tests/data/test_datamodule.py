@@ -172,7 +172,7 @@ def test_word_vectors_default_to_the_corpus_file_or_an_explicit_one(embedded, tm
         BeatDataModule(root=embedded.root, word_vectors=tmp_path / "missing.vec").word_vectors
 
 
-def test_an_embedded_corpus_without_word_vectors_is_completed_by_prepare(tmp_path):
+def test_an_embedded_corpus_is_completed_or_refused_by_prepare(tmp_path):
     from hipkit.data.prepare import ensure_corpus
 
     root = synthesize(tmp_path / "corpus", minutes=0.3, seed=0, progress=False)
@@ -183,3 +183,5 @@ def test_an_embedded_corpus_without_word_vectors_is_completed_by_prepare(tmp_pat
     assert not vectors.exists()  # told not to synthesise: left as found
     ensure_corpus(root, synthesize_if_missing=True, synth_minutes=0.3, seed=0)
     assert vectors.read_bytes() == content
+    with pytest.raises(FileExistsError, match="already holds a synthetic corpus made with"):
+        ensure_corpus(root, synthesize_if_missing=True, synth_minutes=0.5, seed=0)  # not silently the old one

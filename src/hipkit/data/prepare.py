@@ -8,7 +8,6 @@ The plain function behind ``hipkit data prepare`` and ``BeatDataModule.prepare_d
 """
 from __future__ import annotations
 
-import json
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,7 +17,7 @@ from tqdm import tqdm
 from hipkit.audio.base import AudioEncoder
 from hipkit.data.beat import AUDIO_RATE, POSE_FPS, BeatFile, discover, preprocess
 from hipkit.data.cache import PreprocessCache
-from hipkit.data.synth import DEFAULT_MINUTES, MANIFEST, VERSION, synthesize
+from hipkit.data.synth import DEFAULT_MINUTES, MANIFEST, synthesize
 
 BEAT_4_ENGLISH = [2, 4, 6, 8]
 
@@ -68,27 +67,18 @@ def _first_per_split(files: list[BeatFile], max_files: int | None) -> list[BeatF
 
 
 def ensure_corpus(root: Path, synthesize_if_missing: bool, synth_minutes: float, seed: int) -> None:
-    """Synthesise the embedded corpus into a missing ``root``, or explain what to do. An existing embedded corpus of
-    the same size and seed is completed (e.g. with ``word_vectors.vec``, which earlier hipkit versions did not
-    write); ``synthesize`` does nothing when every file is there."""
+    """Synthesise the embedded corpus into a missing ``root``, or explain what to do. An existing embedded corpus
+    (``synth.json`` in ``root``) is completed (e.g. with ``word_vectors.vec``, which earlier hipkit versions did not
+    write; ``synthesize`` does nothing when every file is there) and refused when it has another size or seed."""
     if Path(root).exists():
-        if synthesize_if_missing and _is_embedded(Path(root), synth_minutes, seed):
-            synthesize(Path(root), minutes=synth_minutes, seed=seed, progress=True)
+        if synthesize_if_missing and (Path(root) / MANIFEST).is_file():
+            synthesize(Path(root), minutes=synth_minutes, seed=seed, progress=True)  # refuses another size or seed
         return
     if not synthesize_if_missing:
         raise FileNotFoundError(f"data root {root} does not exist; point `root` at a BEAT v0.2.1 folder "
                                 "(<root>/<speaker>/<speaker>_<name>_<type>_<a>_<b>.bvh, ...) or set "
                                 "synthesize_if_missing: true to generate the embedded corpus there")
     synthesize(Path(root), minutes=synth_minutes, seed=seed, progress=True)
-
-
-def _is_embedded(root: Path, minutes: float, seed: int) -> bool:
-    """Whether ``root`` holds the embedded corpus of this size and seed (its manifest says so)."""
-    try:
-        found = json.loads((root / MANIFEST).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return False
-    return found.get("version") == VERSION and found.get("minutes") == float(minutes) and found.get("seed") == seed
 
 
 def prepare(root: Path = Path("data/embedded"), cache_dir: Path = Path("data/cache"),

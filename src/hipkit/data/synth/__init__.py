@@ -1,6 +1,6 @@
 """The embedded corpus: a small synthetic BEAT v1 (English, speakers 2, 4, 6, 8) in BEAT's exact on-disk format.
 
-``synthesize(out, minutes=14.0, seed=0, progress=True) -> out`` writes
+``synthesize(out, minutes=28.0, seed=0, progress=True) -> out`` writes
 ``<out>/<speaker_id>/<spk>_<name>_<type>_<take>_<take>.{bvh,json,wav,TextGrid,csv,txt}`` and, last,
 ``<out>/synth.json`` (generator version, seed, minutes, file list). A rerun into a folder whose manifest matches
 does nothing (if files are missing, all are rewritten); a folder holding a different corpus is refused.
@@ -11,7 +11,7 @@ Generative process (per file; every random draw comes from ``SeedSequence([seed,
 1. **Takes** (``takes``): per speaker a fixed pool of speech takes ``0_k`` and conversation takes ``1_k`` chosen
    under BEAT's split rule (test / val / train) so every split and all 8 emotions appear; the take index sets the
    emotion as in BEAT (0-64 neutral, 65-72 happiness, ... 111-118 disgust; conversations neutral). All files of a
-   corpus share one length: total minutes / file count (default 14 min -> 36 files of 23.25 s, 24 train).
+   corpus share one length: total minutes / file count (default 28 min -> 72 files of 23.25 s, 44 train).
 2. **Speech timeline** (``timeline``, ``lexicon``): phrases of 3-10 words from a 382-word vocabulary (function
    words, content words, deictic / iconic / metaphoric keywords), split into syllables with lexical stress,
    separated by pauses; per syllable a vowel, an onset consonant, loudness and pitch-accent strength. Speaker
@@ -65,7 +65,7 @@ from .writers import (write_emotion_csv, write_face_json, write_semantic_txt, wr
 __all__ = ["DEFAULT_MINUTES", "EXTENSIONS", "MANIFEST", "VERSION", "WORD_VECTORS", "synthesize", "synthesize_take"]
 
 VERSION = 1
-DEFAULT_MINUTES = 14.0
+DEFAULT_MINUTES = 28.0  # the smallest size at which HIP's FGD reaches real motion's (README, Results)
 MANIFEST = "synth.json"
 WORD_VECTORS = "word_vectors.vec"
 EXTENSIONS = (".bvh", ".json", ".wav", ".TextGrid", ".csv", ".txt")
