@@ -27,7 +27,7 @@ class Greedy(System):
 def _loaded(system: System) -> LoadedSystem:
     data = {"pose_mean": torch.full((141,), 10.0), "pose_std": torch.full((141,), 2.0),
             "face_mean": torch.zeros(51), "face_std": torch.ones(51), "face_names": [f"f{i}" for i in range(51)],
-            "pose_fps": 15.0}
+            "pose_fps": 15.0, "audio_feature_mean": torch.zeros(42), "audio_feature_std": torch.ones(42)}
     return LoadedSystem(system, data, LibrosaFeatures(), Path("config.yaml"), None)
 
 
