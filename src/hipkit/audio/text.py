@@ -102,13 +102,18 @@ class Vocabulary:
         return cls(data["words"])
 
 
-def fasttext_dim(path: str | Path) -> int:
-    """The vector length stated on the first line (``<count> <dim>``) of a fastText ``.vec`` file."""
-    with Path(path).open(encoding="utf-8", errors="replace") as f:
-        header = f.readline().split()
+def _header_dim(line: str, path: str | Path) -> int:
+    """The vector length of a fastText ``.vec`` file from its first line ``<count> <dim>``."""
+    header = line.split()
     if len(header) != 2 or not all(h.isdigit() for h in header):
         raise ValueError(f"{path}: first line must be '<count> <dim>' (fastText .vec), got {' '.join(header)!r}")
     return int(header[1])
+
+
+def fasttext_dim(path: str | Path) -> int:
+    """The vector length stated on the first line (``<count> <dim>``) of a fastText ``.vec`` file."""
+    with Path(path).open(encoding="utf-8", errors="replace") as f:
+        return _header_dim(f.readline(), path)
 
 
 def read_fasttext_vectors(path: str | Path, vocab: Vocabulary, dim: int) -> dict[int, torch.Tensor]:
@@ -122,11 +127,9 @@ def read_fasttext_vectors(path: str | Path, vocab: Vocabulary, dim: int) -> dict
         raise FileNotFoundError(f"fastText vectors {path} not found")
     found: dict[int, torch.Tensor] = {}
     with path.open(encoding="utf-8", errors="replace") as f:
-        header = f.readline().split()
-        if len(header) != 2 or not all(h.isdigit() for h in header):
-            raise ValueError(f"{path}: first line must be '<count> <dim>' (fastText .vec), got {' '.join(header)!r}")
-        if int(header[1]) != dim:
-            raise ValueError(f"{path}: vectors have dim {header[1]}, the embedding expects {dim}")
+        found_dim = _header_dim(f.readline(), path)
+        if found_dim != dim:
+            raise ValueError(f"{path}: vectors have dim {found_dim}, the embedding expects {dim}")
         for line_number, line in enumerate(f, start=2):
             word, _, values = line.rstrip("\n").partition(" ")
             index = vocab.index(word)

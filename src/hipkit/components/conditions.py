@@ -50,6 +50,7 @@ def init_word_vectors(model: nn.Module, vocab: Vocabulary, default_path: Path | 
     """Load fastText vectors into every trainable word embedding of ``model`` (a ``ConditionEncoder``'s or a text
     encoder's ``words``): from the module's own ``fasttext_path``, else from ``default_path`` when the vector length
     matches (otherwise a warning: the embedding stays random). Frozen, pre-trained stages keep their embeddings."""
+    default_dim = None if default_path is None else fasttext_dim(default_path)
     for module in model.modules():
         words = getattr(module, "words", None)
         if not isinstance(words, WordEmbedding) or not words.embedding.weight.requires_grad:
@@ -58,8 +59,8 @@ def init_word_vectors(model: nn.Module, vocab: Vocabulary, default_path: Path | 
         if own is not None:
             words.load_fasttext(own, vocab)
         elif default_path is not None:
-            if fasttext_dim(default_path) != words.dim:
-                warnings.warn(f"{default_path} holds {fasttext_dim(default_path)}-d vectors but "
+            if default_dim != words.dim:
+                warnings.warn(f"{default_path} holds {default_dim}-d vectors but "
                               f"{type(module).__name__} embeds words in {words.dim} dims: its embedding stays random",
                               stacklevel=2)
                 continue

@@ -7,7 +7,8 @@ embeddings from scratch (most keywords occur once or twice in its training split
 the one property of fastText that matters for it: each word is ``0.8 c + 0.6 u``, ``c`` the unit centroid of its
 class (function word, content word, deictic / iconic / metaphoric keyword) and ``u`` a unit vector of its own
 (cosine 0.64 within a class, ~0 across). Written by ``synthesize`` as ``<corpus>/word_vectors.vec`` in fastText's
-text format, so recipes load them through ``fasttext_path`` exactly as they would load the real file for BEAT.
+text format; ``BeatDataModule.word_vectors`` defaults to that file, and loads it exactly as it would load the real
+fastText file given for BEAT.
 """
 from __future__ import annotations
 
