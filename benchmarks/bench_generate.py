@@ -10,12 +10,12 @@ conditions loaded), the peak during generation (``VmHWM`` after resetting it thr
 Linux only), and the size of the output arrays. Default lengths
 1, 5 and 10 minutes, chunked with the generate defaults, plus 10 minutes in one pass for contrast.
 
-Measured 2026-12-13 on the team's shared 2-core CPU box (load average ~5.5 from other jobs, so absolute times are
-inflated and vary ~2x between runs), HIP of ``recipes/hip_full.yaml`` trained 1 epoch per stage:
-core 0.57 s = 105x real time; features alone 0.23 s (256x); model alone 0.35 s (173x). The core costs features +
-model (the prefetch thread only overlaps them across chunks, and a 60 s clip is one chunk). Memory growth during
-generation: 1 min 78 MiB, 5 min 139 MiB, 10 min 144 MiB (outputs 0.7 / 3.3 / 6.6 MiB); 10 min in one pass 778 MiB.
-1 -> 5 min adds the one prefetched chunk computed while the model runs; beyond that growth is the output only.
+Measured 2026-12-13 on a quiet 2-core CPU machine, HIP of ``recipes/hip_full.yaml`` after the full main job
+(28-minute corpus): core 0.160 s = 375x real time; features alone 0.096 s (623x); model alone 0.073 s (821x). The
+core costs features + model (the prefetch thread only overlaps them across chunks, and a 60 s clip is one chunk).
+Memory growth during generation: 1 min 50 MiB, 5 min 97 MiB, 10 min 101 MiB (outputs 0.7 / 3.3 / 6.6 MiB); 10 min
+in one pass 479 MiB. 1 -> 5 min adds the one prefetched chunk computed while the model runs; beyond that growth is
+the output only.
 
 Usage (checkpoint of a real short run, see the report for the command):
 ``python benchmarks/bench_generate.py --ckpt runs/dev/checkpoints/last.ckpt [--seconds 60] [--threads 2]``
