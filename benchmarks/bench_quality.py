@@ -4,13 +4,16 @@
 
 Prints, on the test split (whole files, BEAT's protocol):
 - FGD / SRGR / Diversity / BeatAlign / LAD / FAD of the run's model;
-- FGD of the references: a constant mean pose, real training motion paired with the wrong (test) audio, and,
+- FGD of the references: a constant mean pose, real training motion paired with the wrong (test) audio (``--pairings``
+  different assignments of training takes to test takes, default 4: the spread shows the FGD's sampling noise), and,
   on the embedded corpus, "same speech, motion redrawn": each test take's motion synthesised again from the same
   speech timeline (same words, accents, gestures and emotion) with fresh random draws for what speech does not
   determine (the periodic phases, their drift, the noise). That is a sample of the true motion given the speech,
   i.e. what a perfect speech-driven generator would output (FGD near 0 up to sampling noise); and "mean of N
-  redraws" (``--redraws``, default 8), the Monte-Carlo conditional mean E[motion | speech]: what a perfect
-  deterministic regression model (HIP is one: it does not sample) converges to under an L2 loss;
+  redraws" (``--redraws``, default 32), the Monte-Carlo conditional mean E[motion | speech]: what a perfect
+  deterministic regression model (HIP is one: it does not sample) converges to under an L2 loss. The mean of N
+  draws keeps 1/N of the speech-independent variance, so its FGD rises towards the true conditional mean's as N
+  grows (it is an optimistic bound for small N);
 - BeatAlign of the generated motion vs the same motion shifted in time against its audio;
 - LAD of the face generator vs a constant mean face.
 """
@@ -78,7 +81,8 @@ def main() -> None:
     parser.add_argument("--shift", type=float, default=0.5, help="time shift (s) of the BeatAlign reference")
     parser.add_argument("--metrics_mode", choices=["official", "corrected"], default=None,
                         help="metric variants (default: the run's metrics_mode); e.g. corrected BeatAlign scores hands")
-    parser.add_argument("--redraws", type=int, default=8, help="motion redraws averaged for the conditional mean")
+    parser.add_argument("--redraws", type=int, default=32, help="motion redraws averaged for the conditional mean")
+    parser.add_argument("--pairings", type=int, default=4, help="assignments of training takes to test audio")
     args = parser.parse_args()
     loaded = load_system(args.run / "checkpoints" / "last.ckpt", args.run / "config.yaml")
     system, dm = loaded.system, build_datamodule(args.run / "config.yaml")
@@ -91,11 +95,12 @@ def main() -> None:
     def mean_pose(i, batch):
         return {"pose": torch.zeros_like(batch["pose"]), "face": torch.zeros_like(batch["face"])}
 
-    def wrong_audio(i, batch):  # a real training take (another speaker's, another time) tiled to the length
-        poses = torch.from_numpy(train_tracks[(7 * i) % len(train_tracks)].frames["pose"])
-        frames = batch["pose"].shape[1]
-        reps = -(-frames // len(poses))
-        return {"pose": poses.repeat(reps, 1)[:frames][None].float()}
+    def wrong_audio(pairing: int):
+        def output(i, batch):  # a real training take (another speaker's, another time) tiled to the length
+            poses = torch.from_numpy(train_tracks[(7 * i + pairing) % len(train_tracks)].frames["pose"])
+            frames = batch["pose"].shape[1]
+            return {"pose": poses.repeat(-(-frames // len(poses)), 1)[:frames][None].float()}
+        return output
 
     test_stems = [track.name for track in dm.test_dataloader().dataset.tracks]
     scratch = Path(tempfile.mkdtemp(prefix="hipkit-redrawn-"))
@@ -124,15 +129,15 @@ def main() -> None:
     rows = {
         type(system).__name__: score(system, dm, cached_model, mode),
         "mean pose": score(system, dm, mean_pose, mode),
-        "real motion, wrong audio": score(system, dm, wrong_audio, mode),
+        **{f"real motion, wrong audio {j}": score(system, dm, wrong_audio(j), mode) for j in range(args.pairings)},
         "same speech, motion redrawn": score(system, dm, redrawn, mode),
         f"mean of {args.redraws} redraws": score(system, dm, conditional_mean, mode),
         f"generated, shifted {args.shift:g} s": score(system, dm, shifted, mode),
     }
     names = sorted({k for r in rows.values() for k in r})
-    print(f"{'':28s}" + "".join(f"{n:>11s}" for n in names))
+    print(f"{'':30s}" + "".join(f"{n:>11s}" for n in names))
     for label, values in rows.items():
-        print(f"{label:28s}" + "".join(f"{values[n]:11.4f}" if n in values else f"{'-':>11s}" for n in names))
+        print(f"{label:30s}" + "".join(f"{values[n]:11.4f}" if n in values else f"{'-':>11s}" for n in names))
 
 
 if __name__ == "__main__":

@@ -13,7 +13,7 @@ import soundfile
 
 from hipkit.data.bvh import read_bvh
 from hipkit.data.skeleton import JOINT_INDEX, JOINTS, ROTATION_COLUMN
-from hipkit.data.synth import DEFAULT_MINUTES, MANIFEST, WORD_VECTORS, synthesize
+from hipkit.data.synth import DEFAULT_MINUTES, MANIFEST, VERSION, WORD_VECTORS, synthesize
 from hipkit.data.synth import motion as synth_motion
 from hipkit.data.synth import speech, styles, takes, timeline
 
@@ -274,5 +274,12 @@ def test_deterministic_rerun_and_seed(corpus, tmp_path):
     assert {p: p.stat().st_mtime_ns for p in again.rglob("*")} == before  # complete corpus: nothing rewritten
     with pytest.raises(FileExistsError, match="seed"):
         synthesize(again, minutes=TINY, seed=3, progress=False)
+    manifest = json.loads((again / MANIFEST).read_text())
+    (again / MANIFEST).write_text(json.dumps({**manifest, "version": VERSION - 1}))  # an older generator's corpus
+    bvh = next(again.rglob("*.bvh"))
+    bvh.write_text("written by the older generator")
+    synthesize(again, minutes=TINY, seed=0, progress=False)
+    assert json.loads((again / MANIFEST).read_text())["version"] == VERSION
+    assert bvh.read_bytes() == (corpus / bvh.relative_to(again)).read_bytes()  # regenerated, not kept
     with pytest.raises(ValueError, match="minutes must be > 0"):
         takes.plan_corpus(0)

@@ -3,7 +3,8 @@
 ``synthesize(out, minutes=28.0, seed=0, progress=True) -> out`` writes
 ``<out>/<speaker_id>/<spk>_<name>_<type>_<take>_<take>.{bvh,json,wav,TextGrid,csv,txt}`` and, last,
 ``<out>/synth.json`` (generator version, seed, minutes, file list). A rerun into a folder whose manifest matches
-does nothing (if files are missing, all are rewritten); a folder holding a different corpus is refused.
+does nothing (if files are missing, or the manifest is from another generator version, all are rewritten); a folder
+holding a corpus of another size or seed is refused.
 Same seed -> byte-identical files.
 
 Generative process (per file; every random draw comes from ``SeedSequence([seed, speaker, type, take])``):
@@ -64,7 +65,7 @@ from .writers import (write_emotion_csv, write_face_json, write_semantic_txt, wr
 
 __all__ = ["DEFAULT_MINUTES", "EXTENSIONS", "MANIFEST", "VERSION", "WORD_VECTORS", "synthesize", "synthesize_take"]
 
-VERSION = 1
+VERSION = 2  # 2: a quarter of version 1's motion noise (motion.py, item 5)
 DEFAULT_MINUTES = 28.0  # the smallest size at which HIP's FGD reaches real motion's (README, Results)
 MANIFEST = "synth.json"
 WORD_VECTORS = "word_vectors.vec"
@@ -102,12 +103,15 @@ def synthesize(out: str | Path, minutes: float = DEFAULT_MINUTES, seed: int = 0,
             found = json.loads(manifest.read_text(encoding="utf-8"))
         except json.JSONDecodeError as error:
             raise ValueError(f"{manifest}: not valid JSON ({error}); delete it to resynthesise the corpus") from None
-        if {key: found.get(key) for key in wanted} != wanted:
+        if any(found.get(key) != wanted[key] for key in ("generator", "seed", "minutes")):
             raise FileExistsError(f"{out} already holds a synthetic corpus made with "
                                   f"{ {k: found.get(k) for k in wanted} }, not {wanted}; choose another output "
                                   "folder or delete this one")
-        if all((out / name).is_file() for name in files):
-            return out  # complete: nothing to do (a file was deleted: fall through and rewrite them all)
+        if found.get("version") == VERSION and all((out / name).is_file() for name in files):
+            return out  # complete: nothing to do (a file deleted or an older generator: rewrite them all)
+        if found.get("version") != VERSION and progress:
+            print(f"{out}: synthetic corpus of generator version {found.get('version')}; regenerating it as "
+                  f"version {VERSION}")
     out.mkdir(parents=True, exist_ok=True)
     for plan in tqdm(plans, desc="synthesising BEAT-format corpus", unit="take", disable=not progress):
         synthesize_take(out, plan, seed)

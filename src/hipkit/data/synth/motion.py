@@ -17,8 +17,10 @@ Angles (degrees) are built per joint as (x, y, z) and written in the channel ord
    curve that raises the brows in the face).
 4. **Fingers** follow the hands: one curl per hand (relaxed 0.35 at rest, 0.25 while speaking, tightening with
    strokes, blended to each keyword gesture's targets; the index finger and thumb separately for pointing).
-5. **Noise**: low-passed (1.5 Hz) Gaussian noise, 0.4 deg on body joints, 1.2 on fingers, 0.1 on legs, scaled by
-   the emotion's jitter. Root translation starts at (0, 0, 0).
+5. **Noise**: low-passed (1.5 Hz) Gaussian noise, 0.1 deg on body joints, 0.3 on fingers, 0.025 on legs, scaled by
+   the emotion's jitter. Root translation starts at (0, 0, 0). (Generator version 1 had four times this noise: on
+   the per-channel normalised pose it made most of the finger and leg variance independent of speech, so that even
+   the conditional mean E[motion | speech] scored a worse FGD than real motion paired with the wrong audio.)
 """
 from __future__ import annotations
 
@@ -40,8 +42,8 @@ HARMONICS = (1.0, 0.45, 0.2)
 SWAY = [("Hips", 1, 1.0), ("Spine", 2, 1.2), ("Spine1", 1, 1.0), ("Spine2", 0, 0.8), ("Spine3", 2, 0.6),
         ("Neck", 1, 1.5), ("Neck1", 0, 1.0), ("RightUpLeg", 2, 0.6), ("LeftUpLeg", 2, 0.6)]
 ARM_OSCILLATION = [("Arm", 1, 3.0), ("Arm", 2, 2.0), ("ForeArm", 1, 6.0), ("Hand", 2, 4.0)]
-_NOISE_DEGREES = np.array([0.1 if any(p in n for p in ("Leg", "Foot", "Toe")) else
-                           1.2 if "Hand" in n and not n.endswith("Hand") else 0.4 for n in JOINTS])
+_NOISE_DEGREES = np.array([0.025 if any(p in n for p in ("Leg", "Foot", "Toe")) else
+                           0.3 if "Hand" in n and not n.endswith("Hand") else 0.1 for n in JOINTS])
 
 
 def _quasi_periodic_phase(rng: np.random.Generator, times: np.ndarray, frequency: float) -> np.ndarray:
