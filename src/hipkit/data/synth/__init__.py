@@ -66,7 +66,7 @@ from .writers import (write_emotion_csv, write_face_json, write_semantic_txt, wr
 __all__ = ["DEFAULT_MINUTES", "EXTENSIONS", "MANIFEST", "VERSION", "WORD_VECTORS", "synthesize", "synthesize_take"]
 
 VERSION = 2  # 2: a quarter of version 1's motion noise (motion.py, item 5)
-DEFAULT_MINUTES = 28.0  # the smallest size at which HIP's FGD reaches real motion's (README, Results)
+DEFAULT_MINUTES = 28.0  # at 14 minutes the main recipe overfitted (README, The embedded corpus)
 MANIFEST = "synth.json"
 WORD_VECTORS = "word_vectors.vec"
 EXTENSIONS = (".bvh", ".json", ".wav", ".TextGrid", ".csv", ".txt")
