@@ -14,7 +14,9 @@ Prints, on the test split (whole files, BEAT's protocol):
   deterministic regression model (HIP is one: it does not sample) converges to under an L2 loss. The mean of N
   draws keeps 1/N of the speech-independent variance, so its FGD rises towards the true conditional mean's as N
   grows (it is an optimistic bound for small N);
-- BeatAlign of the generated motion vs the same motion shifted in time against its audio;
+- BeatAlign of the generated motion vs the same motion shifted in time against its audio, and BeatAlign of the
+  real test motion and of the generated motion at every shift of ``--sweep`` (seconds; a metric that sees beat
+  alignment peaks at 0 for the real motion);
 - LAD of the face generator vs a constant mean face.
 """
 from __future__ import annotations
@@ -68,6 +70,15 @@ def redrawn_motion(dm, stem: str, folder: Path, draw: int = 0) -> np.ndarray:
     return dm.stats.normalize_pose(pose)
 
 
+def shift_in_time(pose: torch.Tensor, frames: int) -> torch.Tensor:
+    """(B, T, D) pose delayed by ``frames`` (> 0) or advanced (< 0), the edge frame held; same length."""
+    if frames > 0:
+        return torch.cat([pose[:, :1].expand(-1, frames, -1), pose[:, :-frames]], dim=1)
+    if frames < 0:
+        return torch.cat([pose[:, -frames:], pose[:, -1:].expand(-1, -frames, -1)], dim=1)
+    return pose
+
+
 def score(system, dm, make_output, mode: str) -> dict[str, float]:
     evaluation = GestureEvaluation(dm.stats, dm.face_names, system.fgd, beat_align=True, mode=mode)
     for i, batch in enumerate(dm.test_dataloader()):
@@ -83,6 +94,9 @@ def main() -> None:
                         help="metric variants (default: the run's metrics_mode); e.g. corrected BeatAlign scores hands")
     parser.add_argument("--redraws", type=int, default=32, help="motion redraws averaged for the conditional mean")
     parser.add_argument("--pairings", type=int, default=4, help="assignments of training takes to test audio")
+    parser.add_argument("--sweep", type=lambda text: [float(v) for v in text.split(",")],
+                        default=[-1.0, -0.5, -0.25, -0.13, 0.0, 0.13, 0.25, 0.5, 1.0],
+                        help="comma-separated time shifts (s) for the BeatAlign sweep")
     args = parser.parse_args()
     loaded = load_system(args.run / "checkpoints" / "last.ckpt", args.run / "config.yaml")
     system, dm = loaded.system, build_datamodule(args.run / "config.yaml")
@@ -115,16 +129,14 @@ def main() -> None:
 
     mode = args.metrics_mode or system.metrics_mode
     print(f"metrics_mode: {mode}")
-    shift = round(args.shift * dm.pose_fps)
     outputs = {}
-
-    def shifted(i, batch):
-        pose = outputs[i]["pose"]
-        return {"pose": torch.cat([pose[:, :1].expand(-1, shift, -1), pose[:, :-shift]], dim=1)}
 
     def cached_model(i, batch):
         outputs[i] = model(i, batch)
         return outputs[i]
+
+    def shifted(source, seconds: float):
+        return lambda i, batch: {"pose": shift_in_time(source(i, batch)["pose"], round(seconds * dm.pose_fps))}
 
     rows = {
         type(system).__name__: score(system, dm, cached_model, mode),
@@ -132,12 +144,19 @@ def main() -> None:
         **{f"real motion, wrong audio {j}": score(system, dm, wrong_audio(j), mode) for j in range(args.pairings)},
         "same speech, motion redrawn": score(system, dm, redrawn, mode),
         f"mean of {args.redraws} redraws": score(system, dm, conditional_mean, mode),
-        f"generated, shifted {args.shift:g} s": score(system, dm, shifted, mode),
+        f"generated, shifted {args.shift:g} s": score(system, dm, shifted(lambda i, b: outputs[i], args.shift), mode),
     }
     names = sorted({k for r in rows.values() for k in r})
     print(f"{'':30s}" + "".join(f"{n:>11s}" for n in names))
     for label, values in rows.items():
         print(f"{label:30s}" + "".join(f"{values[n]:11.4f}" if n in values else f"{'-':>11s}" for n in names))
+
+    print(f"\nBeatAlign ({mode}) with the motion shifted against its audio by (s):")
+    print(f"{'':30s}" + "".join(f"{v:>8g}" for v in args.sweep))
+    for label, source in (("real test motion", lambda i, batch: {"pose": batch["pose"]}),
+                          (type(system).__name__, lambda i, batch: outputs[i])):
+        values = [score(system, dm, shifted(source, v), mode)["BeatAlign"] for v in args.sweep]
+        print(f"{label:30s}" + "".join(f"{v:8.4f}" for v in values))
 
 
 if __name__ == "__main__":
