@@ -1,4 +1,5 @@
 """hipkit fit: stages trained once and reused by content hash, frozen in the system, resumable runs."""
+import csv
 import json
 import os
 
@@ -88,6 +89,8 @@ def test_killed_stage_resumes_from_its_last_checkpoint(tmp_path, capsys, monkeyp
     out = capsys.readouterr().out
     assert "(resuming)" in out and (folder / "stage.json").is_file()
     assert torch.load(folder / "last.ckpt", weights_only=False)["global_step"] == 12
+    with (folder / "metrics.csv").open(newline="") as file:  # the epochs before the kill are still logged
+        assert [row["epoch"] for row in csv.DictReader(file) if row["train/loss"]] == ["0", "1", "2"]
 
 
 def test_rerun_of_a_finished_run_resumes_instead_of_restarting(tmp_path, capsys):

@@ -40,7 +40,9 @@ class ToyStage(Component):
         if not self.training:
             raise AssertionError("a stage must train in train mode")
         x, _ = batch
-        return (self.layer(x) - x).pow(2).mean()
+        loss = (self.layer(x) - x).pow(2).mean()
+        self.log("train/loss", loss, on_step=False, on_epoch=True)
+        return loss
 
     def configure_optimizers(self):
         return torch.optim.SGD(self.parameters(), lr=0.1)

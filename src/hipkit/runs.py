@@ -9,7 +9,10 @@ import os
 from pathlib import Path
 
 from lightning.pytorch.callbacks import ModelCheckpoint
-from lightning.pytorch.loggers import CSVLogger, Logger, WandbLogger
+from lightning.pytorch.loggers import Logger, WandbLogger
+
+from hipkit.csv_logger import AppendingCSVLogger
+
 
 def runs_root() -> Path:
     """``$HIPKIT_RUNS`` or ``runs/`` in the working directory."""
@@ -21,13 +24,14 @@ def run_dir(name: str) -> Path:
 
 
 def run_loggers(name: str, group: str | None = None, job_type: str | None = None) -> list[Logger]:
-    """CSV metrics in ``runs/<name>/metrics.csv`` (first, so ``trainer.log_dir`` is the run folder) and wandb."""
+    """CSV metrics in ``runs/<name>/metrics.csv`` (first, so ``trainer.log_dir`` is the run folder; kept and
+    appended to when the run resumes) and wandb."""
     os.environ.setdefault("WANDB_MODE", "offline")
     folder = run_dir(name)
     folder.mkdir(parents=True, exist_ok=True)
     wandb_kwargs = {k: v for k, v in {"group": group, "job_type": job_type}.items() if v}
     return [
-        CSVLogger(save_dir=str(runs_root()), name=name, version=""),
+        AppendingCSVLogger(save_dir=str(runs_root()), name=name, version=""),
         WandbLogger(project=os.environ.get("WANDB_PROJECT", "hipkit"), name=name, save_dir=str(folder), **wandb_kwargs),
     ]
 

@@ -14,9 +14,9 @@ from pathlib import Path
 
 import lightning as L
 import torch
-from lightning.pytorch.loggers import CSVLogger
 
 from hipkit.atomic import atomic_path, atomic_write_text
+from hipkit.csv_logger import AppendingCSVLogger
 from hipkit.runs import resumable_checkpoint, runs_root
 
 # DataModule settings that do not change what a stage learns.
@@ -55,7 +55,7 @@ def ensure_stage(name: str, component: L.LightningModule, datamodule: L.Lightnin
     print(f"[stage {name}] training -> {folder}" + (" (resuming)" if resume.is_file() else ""), flush=True)
     start = time.perf_counter()
     trainer = L.Trainer(
-        **{"logger": CSVLogger(save_dir=str(folder), name="", version=""), "enable_model_summary": False,
+        **{"logger": AppendingCSVLogger(save_dir=str(folder), name="", version=""), "enable_model_summary": False,
            **trainer_kwargs},
         default_root_dir=str(folder),
         callbacks=[resumable_checkpoint(folder)],
