@@ -12,8 +12,8 @@ Linux only), and the size of the output arrays. Default lengths
 
 Measured 2026-12-13 on a quiet 2-core CPU machine, HIP of ``recipes/hip_full.yaml`` after the full main job
 (28-minute corpus, generator version 2): core 0.144 s = 417x real time; features alone 0.083 s (726x); model alone
-0.068 s (885x). The
-core costs features + model (the prefetch thread only overlaps them across chunks, and a 60 s clip is one chunk).
+0.068 s (885x). The core costs features + model (the prefetch thread only overlaps them across chunks, and a 60 s
+clip is one chunk).
 Memory growth during generation: 1 min 50 MiB, 5 min 97 MiB, 10 min 102 MiB (outputs 0.7 / 3.3 / 6.6 MiB); 10 min
 in one pass 479 MiB. 1 -> 5 min adds the one prefetched chunk computed while the model runs; beyond that growth is
 the output only.

@@ -25,8 +25,6 @@ import argparse
 import tempfile
 from pathlib import Path
 
-import numpy as np
-
 import torch
 import yaml
 from jsonargparse import ArgumentParser
@@ -50,20 +48,19 @@ def build_datamodule(config_path: Path):
     return dm
 
 
-def redrawn_motion(dm, stem: str, folder: Path, draw: int = 0) -> np.ndarray:
+def redrawn_motion(dm, stem: str, folder: Path, draw: int = 0) -> torch.Tensor:
     """(N, 141) normalised pose of embedded test take ``stem`` synthesised again from its speech timeline with
-    another motion random stream, number ``draw`` (``synthesize_take`` draws the timeline from stream 0 and the motion
-    from stream 2; redraws use streams 4, 5, ...)."""
+    another motion random stream, number ``draw`` (``take_streams``: the timeline is stream 0, the corpus' motion
+    stream 2; redraws use streams 4, 5, ...)."""
     from hipkit.data.beat import MOTION_FPS, read_beat_pose
     from hipkit.data.bvh import write_bvh
-    from hipkit.data.synth import motion, rest_pose, styles, takes, timeline
+    from hipkit.data.synth import motion, rest_pose, styles, take_streams, takes, timeline
 
     plan = next(p for p in takes.plan_corpus(dm.synth_minutes) if p.stem == stem)
     speaker, emotion = styles.SPEAKER_STYLES[plan.speaker], styles.EMOTION_STYLES[plan.emotion]
-    streams = np.random.SeedSequence([dm.seed, plan.speaker, plan.kind, plan.take]).spawn(5 + draw)
-    speech = timeline.make_timeline(np.random.default_rng(streams[0]), plan.duration, speaker, emotion,
-                                    conversation=plan.kind == 1)
-    rows = motion.synthesize_motion(np.random.default_rng(streams[4 + draw]), speech, plan.speaker, speaker, emotion)
+    streams = take_streams(plan, dm.seed, 5 + draw)
+    speech = timeline.make_timeline(streams[0], plan.duration, speaker, emotion, conversation=plan.kind == 1)
+    rows = motion.synthesize_motion(streams[4 + draw], speech, plan.speaker, speaker, emotion)
     path = folder / f"{stem}.bvh"
     write_bvh(path, rest_pose.beat_skeleton(speaker.body_scale), rows, 1.0 / MOTION_FPS)
     pose = torch.from_numpy(read_beat_pose(path, source_fps=MOTION_FPS)[0]).float()

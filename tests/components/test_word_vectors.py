@@ -1,6 +1,7 @@
 """fastText vectors named in a recipe are loaded into trainable word embeddings once the corpus vocabulary is known."""
 from types import SimpleNamespace
 
+import pytest
 import torch
 
 from hipkit.audio.text import Vocabulary
@@ -34,8 +35,6 @@ def test_setup_loads_fasttext_rows_of_found_words_and_skips_frozen_modules(tmp_p
 
 
 def test_datamodule_vectors_initialise_embeddings_without_their_own_path(tmp_path):
-    import pytest
-
     from hipkit.components.text_tcn import TextEncoderTCN
 
     vec = tmp_path / "corpus.vec"

@@ -63,7 +63,8 @@ from .word_vectors import word_vectors
 from .writers import (write_emotion_csv, write_face_json, write_semantic_txt, write_textgrid, write_wav,
                       write_word_vectors)
 
-__all__ = ["DEFAULT_MINUTES", "EXTENSIONS", "MANIFEST", "VERSION", "WORD_VECTORS", "synthesize", "synthesize_take"]
+__all__ = ["DEFAULT_MINUTES", "EXTENSIONS", "MANIFEST", "VERSION", "WORD_VECTORS", "synthesize", "synthesize_take",
+           "take_streams"]
 
 VERSION = 2  # 2: a quarter of version 1's motion noise (motion.py, item 5)
 DEFAULT_MINUTES = 28.0  # at 14 minutes the main recipe overfitted (README, The embedded corpus)
@@ -72,11 +73,17 @@ WORD_VECTORS = "word_vectors.vec"
 EXTENSIONS = (".bvh", ".json", ".wav", ".TextGrid", ".csv", ".txt")
 
 
+def take_streams(plan: TakePlan, seed: int, count: int = 4) -> list[np.random.Generator]:
+    """The take's independent random streams: 0 timeline, 1 audio, 2 motion, 3 face (``count`` > 4 adds more,
+    the first four unchanged)."""
+    return [np.random.default_rng(s) for s in
+            np.random.SeedSequence([seed, plan.speaker, plan.kind, plan.take]).spawn(count)]
+
+
 def synthesize_take(out: Path, plan: TakePlan, seed: int) -> None:
     """Write the six files of one take under ``out / <speaker>``."""
     speaker, emotion = SPEAKER_STYLES[plan.speaker], EMOTION_STYLES[plan.emotion]
-    streams = [np.random.default_rng(s) for s in
-               np.random.SeedSequence([seed, plan.speaker, plan.kind, plan.take]).spawn(4)]
+    streams = take_streams(plan, seed)
     timeline = make_timeline(streams[0], plan.duration, speaker, emotion, conversation=plan.kind == 1)
     folder = out / str(plan.speaker)
     folder.mkdir(parents=True, exist_ok=True)
