@@ -3,8 +3,9 @@
 ``synthesize(out, minutes=28.0, seed=0, progress=True) -> out`` writes
 ``<out>/<speaker_id>/<spk>_<name>_<type>_<take>_<take>.{bvh,json,wav,TextGrid,csv,txt}`` and, last,
 ``<out>/synth.json`` (generator version, seed, minutes, file list). A rerun into a folder whose manifest matches
-does nothing (if files are missing, or the manifest is from another generator version, all are rewritten); a folder
-holding a corpus of another size or seed is refused.
+does nothing (if files are missing, all are rewritten); a corpus of an older generator version is regenerated in
+place whatever its size or seed (its files that the new plan lacks are deleted); a folder holding a current corpus
+of another size or seed is refused.
 Same seed -> byte-identical files.
 
 Generative process (per file; every random draw comes from ``SeedSequence([seed, speaker, type, take])``):
@@ -66,8 +67,8 @@ from .writers import (write_emotion_csv, write_face_json, write_semantic_txt, wr
 __all__ = ["DEFAULT_MINUTES", "EXTENSIONS", "MANIFEST", "VERSION", "WORD_VECTORS", "synthesize", "synthesize_take",
            "take_streams"]
 
-VERSION = 2  # 2: a quarter of version 1's motion noise (motion.py, item 5)
-DEFAULT_MINUTES = 28.0  # at 14 minutes the main recipe overfitted (README, The embedded corpus)
+VERSION = 3  # 2: a quarter of version 1's motion noise; 3: speech-gated, speech-locked, one-to-many motion
+DEFAULT_MINUTES = 35.2  # 88 takes of 24 s: 44 train as at 28 minutes (README, The embedded corpus), 32 test
 MANIFEST = "synth.json"
 WORD_VECTORS = "word_vectors.vec"
 EXTENSIONS = (".bvh", ".json", ".wav", ".TextGrid", ".csv", ".txt")
@@ -110,15 +111,20 @@ def synthesize(out: str | Path, minutes: float = DEFAULT_MINUTES, seed: int = 0,
             found = json.loads(manifest.read_text(encoding="utf-8"))
         except json.JSONDecodeError as error:
             raise ValueError(f"{manifest}: not valid JSON ({error}); delete it to resynthesise the corpus") from None
-        if any(found.get(key) != wanted[key] for key in ("generator", "seed", "minutes")):
+        older = found.get("generator") == wanted["generator"] and found.get("version") != VERSION
+        if not older and any(found.get(key) != wanted[key] for key in ("generator", "seed", "minutes")):
             raise FileExistsError(f"{out} already holds a synthetic corpus made with "
                                   f"{ {k: found.get(k) for k in wanted} }, not {wanted}; choose another output "
                                   "folder or delete this one")
-        if found.get("version") == VERSION and all((out / name).is_file() for name in files):
-            return out  # complete: nothing to do (a file deleted or an older generator: rewrite them all)
-        if found.get("version") != VERSION and progress:
-            print(f"{out}: synthetic corpus of generator version {found.get('version')}; regenerating it as "
-                  f"version {VERSION}")
+        if not older and all((out / name).is_file() for name in files):
+            return out  # complete: nothing to do (a file deleted: rewrite them all)
+        if older:
+            if progress:
+                print(f"{out}: synthetic corpus of generator version {found.get('version')}; regenerating it as "
+                      f"version {VERSION}")
+            for name in set(found.get("files", [])) - set(files):  # takes the new plan lacks (the older manifest
+                # stays until the new one is written last, so an interrupted regeneration is redone)
+                (out / name).unlink(missing_ok=True)
     out.mkdir(parents=True, exist_ok=True)
     for plan in tqdm(plans, desc="synthesising BEAT-format corpus", unit="take", disable=not progress):
         synthesize_take(out, plan, seed)

@@ -8,10 +8,12 @@ Shoulder z- shrugs. ``mirror`` maps a right-side triplet to the left side (y and
 - ``hold_envelope``: 0 -> 1 -> 0 over [start, end] with raised-cosine ramps (C1, so angles stay smooth).
 - ``stroke_bump``: asymmetric Gaussian, a slow rise (preparation) and a fast fall (stroke) whose largest speed
   is exactly at ``peak``.
-- ``KEYWORD_POSES``: per gesture kind, the offsets added (times level scale and envelope) to the speaking posture,
-  and the finger curl targets: deictic = point (arm raised and extended, index open, other fingers curled, head
-  turned toward the hand), iconic = shape (both hands in front, palms facing, cupped fingers, a circular trace),
-  metaphoric = open palms (arms out, palms up, fingers open, head up).
+- ``KEYWORD_POSES``: per gesture kind, two variants of the offsets added (times level scale and envelope) to the
+  speaking posture, and the finger curl targets: deictic = point (forward, or out to the side; index open, other
+  fingers curled, head turned toward the hand), iconic = shape (hands in front with palms facing, cupped fingers and
+  a circular trace, or raised with the wrists bent), metaphoric = open palms (arms out, palms up, fingers open, head
+  up; or offered forward).
+- ``BEAT_STROKES``: the two shapes of a beat stroke (a downward flick of the forearm, or a sideways chop).
 """
 from __future__ import annotations
 
@@ -43,13 +45,23 @@ def stroke_bump(times: np.ndarray, peak: float, rise: float = 0.25, fall: float 
     return np.exp(-0.5 * ((times - centre) / width) ** 2)
 
 
-# kind -> (arm offsets per joint part at full level, (curl, index curl, thumb curl) targets, head offset (x, y, z))
-KEYWORD_POSES: dict[str, tuple[dict[str, tuple[float, float, float]], tuple[float, float, float], tuple]] = {
-    "deictic": ({"Arm": (0, 45, -20), "ForeArm": (0, -35, 0), "Hand": (0, 0, -5)}, (0.9, 0.0, 0.6), (0, -8, 0)),
-    "iconic": ({"Arm": (0, 25, -10), "ForeArm": (-50, 15, 0), "Hand": (0, 0, 5)}, (0.45, 0.45, 0.4), (2, 0, 0)),
-    "metaphoric": ({"Arm": (0, 20, -25), "ForeArm": (-80, 10, 0), "Hand": (0, 0, -10)}, (0.02, 0.02, 0.05),
-                   (-3, 0, 3)),
+# kind -> the variants a keyword gesture of that kind may take (one is drawn per gesture): (arm offsets per joint
+# part at full level, (curl, index curl, thumb curl) targets, head offset (x, y, z)).
+KEYWORD_POSES: dict[str, tuple[tuple[dict[str, tuple[float, float, float]], tuple[float, float, float], tuple], ...]] = {
+    "deictic": (({"Arm": (0, 45, -20), "ForeArm": (0, -35, 0), "Hand": (0, 0, -5)}, (0.9, 0.0, 0.6), (0, -8, 0)),
+                ({"Arm": (0, 10, -45), "ForeArm": (0, -20, 0), "Hand": (0, 0, -5)}, (0.9, 0.0, 0.6), (0, -15, 0))),
+    "iconic": (({"Arm": (0, 25, -10), "ForeArm": (-50, 15, 0), "Hand": (0, 0, 5)}, (0.45, 0.45, 0.4), (2, 0, 0)),
+               ({"Arm": (0, 35, -5), "ForeArm": (-20, 35, 0), "Hand": (0, 0, 25)}, (0.6, 0.6, 0.5), (4, 0, 0))),
+    "metaphoric": (({"Arm": (0, 20, -25), "ForeArm": (-80, 10, 0), "Hand": (0, 0, -10)}, (0.02, 0.02, 0.05),
+                    (-3, 0, 3)),
+                   ({"Arm": (0, 40, -15), "ForeArm": (-60, -10, 0), "Hand": (0, 0, -20)}, (0.1, 0.1, 0.1),
+                    (-5, 0, 0))),
 }
+# The two shapes a beat stroke may take, per joint part: a downward flick of the forearm, or a sideways chop.
+BEAT_STROKES: tuple[dict[str, tuple[float, float, float]], ...] = (
+    {"ForeArm": (0, 24, 0), "Arm": (0, 10, 0), "Hand": (0, 0, -15)},
+    {"Arm": (0, 6, -14), "ForeArm": (-20, 8, 0), "Hand": (0, 0, 10)},
+)
 ICONIC_TRACE_HZ = 1.2  # circular trace of the iconic gesture: Arm z and y on a circle of 10 / 8 degrees
 
 

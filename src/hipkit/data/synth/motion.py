@@ -29,7 +29,7 @@ from scipy import signal
 
 from hipkit.data.skeleton import JOINT_INDEX, JOINTS, NUM_CHANNELS, NUM_JOINTS, ROTATION_COLUMN
 
-from .gestures import ICONIC_TRACE_HZ, KEYWORD_POSES, finger_angles, hold_envelope, mirror, stroke_bump
+from .gestures import BEAT_STROKES, ICONIC_TRACE_HZ, KEYWORD_POSES, finger_angles, hold_envelope, mirror, stroke_bump
 from .styles import EmotionStyle, SpeakerStyle
 from .timeline import Timeline
 
@@ -38,10 +38,20 @@ SIDES = ("Right", "Left")
 REST_POSTURE = {"Arm": (0, 8, 78), "ForeArm": (0, 15, 0), "Hand": (0, 0, 5)}
 SPEAKING_POSTURE = {"Arm": (0, 20, 72), "ForeArm": (-15, 55, 0), "Hand": (0, 0, 0)}
 HARMONICS = (1.0, 0.45, 0.2)
-# (joint, axis, degrees) of the periodic sway and of the arm oscillation (arm parts are per side).
+# (joint, axis, degrees) of the phrase-locked torso sway (also the free-running idle sway, at IDLE_SHARE of it) and
+# of the speech-locked rhythmic arm motion (arm parts are per side).
 SWAY = [("Hips", 1, 1.0), ("Spine", 2, 1.2), ("Spine1", 1, 1.0), ("Spine2", 0, 0.8), ("Spine3", 2, 0.6),
         ("Neck", 1, 1.5), ("Neck1", 0, 1.0), ("RightUpLeg", 2, 0.6), ("LeftUpLeg", 2, 0.6)]
-ARM_OSCILLATION = [("Arm", 1, 3.0), ("Arm", 2, 2.0), ("ForeArm", 1, 6.0), ("Hand", 2, 4.0)]
+RHYTHM = [("Arm", 1, 4.0), ("Arm", 2, 3.0), ("ForeArm", 1, 10.0), ("Hand", 2, 6.0)]
+IDLE_SHARE = 0.3
+# One-to-many choices (drawn from the motion stream, so the speech does not determine them): which hands a gesture
+# uses, with probabilities for (dominant, other, both); log-normal spread of stroke and gesture sizes; the longest
+# extra hold after a keyword gesture (s).
+BEAT_HANDS = (0.6, 0.15, 0.25)
+DEICTIC_HANDS = (0.75, 0.25, 0.0)
+SHAPE_HANDS = (0.4, 0.0, 0.6)
+SIZE_SPREAD = 0.3
+MAX_EXTRA_HOLD = 0.5
 _NOISE_DEGREES = np.array([0.025 if any(p in n for p in ("Leg", "Foot", "Toe")) else
                            0.3 if "Hand" in n and not n.endswith("Hand") else 0.1 for n in JOINTS])
 
@@ -54,7 +64,7 @@ def _quasi_periodic_phase(rng: np.random.Generator, times: np.ndarray, frequency
 
 
 def _harmonics(phase: np.ndarray, offsets: np.ndarray) -> np.ndarray:
-    """(T,) sum of the 3 harmonics of ``phase`` with per-harmonic phase ``offsets`` (3,)."""
+    """(T,) sum of the 3 harmonics of ``phase`` (radians) with per-harmonic phase ``offsets`` (3,)."""
     return sum(h * np.sin(k * phase + o) for k, (h, o) in enumerate(zip(HARMONICS, offsets), start=1))
 
 
@@ -74,46 +84,64 @@ def _add_posture(angles: np.ndarray, activity: np.ndarray, dominance: dict, emot
         _add(angles, joint, np.array(offset, float))
 
 
-def _add_periodic(angles: np.ndarray, rng: np.random.Generator, t: np.ndarray, activity: np.ndarray,
+def _add_periodic(angles: np.ndarray, rng: np.random.Generator, t: np.ndarray, timeline: Timeline,
                   dominance: dict, speaker_id: int, speaker: SpeakerStyle, emotion: EmotionStyle) -> np.ndarray:
-    """Torso sway and arm oscillation into ``angles``; returns the root translation (T, 3) in cm."""
+    """Speech-locked arm rhythm, phrase-locked and idle torso sway into ``angles``; returns the root translation
+    (T, 3) in cm."""
     style_rng = np.random.default_rng(speaker_id)  # the speaker's periodic signature, identical in all its files
-    sway_phase = _quasi_periodic_phase(rng, t, speaker.sway_frequency * emotion.rate)
+    phrase = 2 * np.pi * timeline.phrase_phase(t)
+    idle = _quasi_periodic_phase(rng, t, speaker.sway_frequency)
     for joint, axis, degrees in SWAY:
-        angles[:, JOINT_INDEX[joint], axis] += degrees * _harmonics(sway_phase, style_rng.uniform(0, 2 * np.pi, 3))
-    side_to_side, front_back = (_harmonics(sway_phase, style_rng.uniform(0, 2 * np.pi, 3)) for _ in range(2))
-    translation = np.stack([1.5 * side_to_side, 0.3 * np.sin(2 * sway_phase), 0.8 * front_back], axis=1)
-    arm_phase = _quasi_periodic_phase(rng, t, speaker.arm_frequency * emotion.rate)
-    arm_gain = speaker.gesture_size * emotion.motion_energy * (0.25 + 0.75 * activity)
+        offsets = style_rng.uniform(0, 2 * np.pi, 3)
+        angles[:, JOINT_INDEX[joint], axis] += degrees * (np.sin(phrase + offsets[0]) - np.sin(offsets[0])
+                                                          + IDLE_SHARE * _harmonics(idle, offsets))
+    side_to_side = 1.5 * np.sin(phrase) + IDLE_SHARE * 1.5 * _harmonics(idle, style_rng.uniform(0, 2 * np.pi, 3))
+    front_back = 0.8 * (1 - np.cos(phrase)) / 2 + IDLE_SHARE * 0.8 * _harmonics(idle, style_rng.uniform(0, 2 * np.pi, 3))
+    translation = np.stack([side_to_side, 0.3 * np.sin(2 * phrase), front_back], axis=1)
+    beat = 2 * np.pi * timeline.beat_phase(t)
+    gain = speaker.gesture_size * emotion.motion_energy * np.clip(timeline.loudness(t) / 0.6, 0.0, 1.3)
     for side in SIDES:
-        for part, axis, degrees in ARM_OSCILLATION:
-            wave = degrees * dominance[side] * arm_gain * _harmonics(arm_phase, style_rng.uniform(0, 2 * np.pi, 3))
+        for part, axis, degrees in RHYTHM:
+            offsets = np.concatenate([[0.0], style_rng.uniform(0, 2 * np.pi, 2)])
+            wave = degrees * dominance[side] * gain * _harmonics(beat, offsets)
             angles[:, JOINT_INDEX[side + part], axis] += wave * mirror(np.ones(3), side)[axis]
     return translation
 
 
-def _add_gestures(angles: np.ndarray, t: np.ndarray, activity: np.ndarray, dominance: dict, timeline: Timeline,
-                  speaker: SpeakerStyle, emotion: EmotionStyle) -> None:
-    """Beat strokes, keyword gestures, emphasis nods and the fingers that follow them into ``angles``."""
+def _hands(rng: np.random.Generator, probabilities: tuple[float, float, float], dominant: str) -> tuple[str, ...]:
+    """Which hands a gesture uses: the dominant one, the other one, or both."""
+    other = SIDES[1 - SIDES.index(dominant)]
+    return [(dominant,), (other,), SIDES][rng.choice(3, p=probabilities)]
+
+
+def _add_gestures(angles: np.ndarray, rng: np.random.Generator, t: np.ndarray, activity: np.ndarray,
+                  dominance: dict, timeline: Timeline, speaker: SpeakerStyle, emotion: EmotionStyle) -> None:
+    """Beat strokes, keyword gestures, emphasis nods and the fingers that follow them into ``angles``; the hands,
+    shape, size and hold of each gesture are drawn from ``rng``."""
     energy = speaker.gesture_size * emotion.motion_energy
     curl = {side: 0.35 - 0.1 * activity for side in SIDES}
     index_curl, thumb_curl = dict(curl), {side: np.full(len(t), 0.3) for side in SIDES}
     head = np.zeros((len(t), 3))
     for event in timeline.gestures:
+        size = rng.lognormal(0.0, SIZE_SPREAD)
         if event.kind == "beat":
-            bump = event.strength * energy * stroke_bump(t, event.peak)
-            for side in event.hands:
+            hands = _hands(rng, BEAT_HANDS, speaker.dominant_hand)
+            stroke = BEAT_STROKES[rng.integers(len(BEAT_STROKES))]
+            bump = event.strength * energy * size * stroke_bump(t, event.peak)
+            for side in hands:
                 scale = dominance[side] * bump[:, None]
-                _add(angles, side + "ForeArm", mirror(scale * (0, 24, 0), side))
-                _add(angles, side + "Arm", mirror(scale * (0, 10, 0), side))
-                _add(angles, side + "Hand", mirror(scale * (0, 0, -15), side))
+                for part, offset in stroke.items():
+                    _add(angles, side + part, mirror(scale * np.array(offset, float), side))
                 curl[side] = curl[side] + 0.15 * scale[:, 0]
             continue
-        envelope = hold_envelope(t, event.start, event.end)
-        level = (0.7 + 0.15 * event.level) * np.sqrt(energy)
-        offsets, (finger, index, thumb), head_offset = KEYWORD_POSES[event.kind]
-        head += envelope[:, None] * mirror(np.array(head_offset, float), speaker.dominant_hand)
-        for side in event.hands:
+        hands = _hands(rng, DEICTIC_HANDS if event.kind == "deictic" else SHAPE_HANDS, speaker.dominant_hand)
+        variants = KEYWORD_POSES[event.kind]
+        offsets, (finger, index, thumb), head_offset = variants[rng.integers(len(variants))]
+        end = min(timeline.duration, event.end + rng.uniform(0.0, MAX_EXTRA_HOLD))
+        envelope = hold_envelope(t, event.start, end)
+        level = (0.7 + 0.15 * event.level) * np.sqrt(energy) * size
+        head += envelope[:, None] * mirror(np.array(head_offset, float), hands[0])
+        for side in hands:
             for part, offset in offsets.items():
                 _add(angles, side + part, mirror(level * envelope[:, None] * np.array(offset, float), side))
             if event.kind == "iconic":
@@ -141,8 +169,8 @@ def synthesize_motion(rng: np.random.Generator, timeline: Timeline, speaker_id: 
     activity = timeline.speaking(t)
     dominance = {side: 1.0 if side == speaker.dominant_hand else 0.6 for side in SIDES}
     _add_posture(angles, activity, dominance, emotion)
-    translation = _add_periodic(angles, rng, t, activity, dominance, speaker_id, speaker, emotion)
-    _add_gestures(angles, t, activity, dominance, timeline, speaker, emotion)
+    translation = _add_periodic(angles, rng, t, timeline, dominance, speaker_id, speaker, emotion)
+    _add_gestures(angles, rng, t, activity, dominance, timeline, speaker, emotion)
     noise = signal.sosfiltfilt(signal.butter(2, 1.5, fs=FPS, output="sos"), rng.standard_normal(angles.shape), axis=0)
     angles += noise / noise.std() * _NOISE_DEGREES[None, :, None] * emotion.jitter
     motion = np.zeros((frames, NUM_CHANNELS))

@@ -3,8 +3,8 @@
 - ``SPEAKERS``: BEAT's four English benchmark speakers, id -> name (beat_format.md 1.3).
 - ``EMOTIONS`` and ``emotion_of_take``: the emotion class of a take index exactly as BEAT assigns it (1.1);
   conversation takes are neutral.
-- ``SpeakerStyle``: voice (pitch, range, tempo, loudness, formant scale), body (size, dominant hand, periodic sway
-  and arm-oscillation frequencies, gesture size, how often a pitch accent gets a beat stroke) and face expressiveness.
+- ``SpeakerStyle``: voice (pitch, range, tempo, loudness, formant scale), body (size, dominant hand, idle sway
+  frequency, gesture size, how often a pitch accent gets a beat stroke) and face expressiveness.
 - ``EmotionStyle``: modulation of voice (pitch shift, range, energy, rate), motion (energy, speed, posture offsets in
   degrees) and face (blendshape baseline) for each of the 8 classes.
 
@@ -42,8 +42,7 @@ class SpeakerStyle:
     formant_scale: float  # vocal-tract length factor (female > 1)
     body_scale: float  # skeleton size factor
     dominant_hand: str  # "Right" or "Left"
-    sway_frequency: float  # torso / root sway fundamental
-    arm_frequency: float  # rhythmic arm oscillation fundamental while speaking
+    sway_frequency: float  # fundamental of the small free-running (idle) torso / root sway
     gesture_size: float  # scale of strokes and keyword gestures
     beat_probability: float  # chance that a pitch accent gets a beat stroke
     expressiveness: float  # scale of facial emotion and brow events
@@ -51,10 +50,10 @@ class SpeakerStyle:
 
 
 SPEAKER_STYLES: dict[int, SpeakerStyle] = {
-    2: SpeakerStyle(115, 4.0, 4.6, 0.55, 1.00, 1.03, "Right", 0.31, 1.35, 1.00, 0.65, 1.0, 1.0),
-    4: SpeakerStyle(98, 3.0, 4.0, 0.60, 0.96, 1.06, "Right", 0.24, 1.05, 1.25, 0.75, 0.8, 1.2),
-    6: SpeakerStyle(205, 5.0, 4.9, 0.50, 1.16, 0.94, "Left", 0.38, 1.60, 0.85, 0.60, 1.2, 0.85),
-    8: SpeakerStyle(190, 4.5, 4.3, 0.52, 1.12, 0.96, "Right", 0.28, 1.25, 1.10, 0.70, 1.0, 1.0),
+    2: SpeakerStyle(115, 4.0, 4.6, 0.55, 1.00, 1.03, "Right", 0.31, 1.00, 0.65, 1.0, 1.0),
+    4: SpeakerStyle(98, 3.0, 4.0, 0.60, 0.96, 1.06, "Right", 0.24, 1.25, 0.75, 0.8, 1.2),
+    6: SpeakerStyle(205, 5.0, 4.9, 0.50, 1.16, 0.94, "Left", 0.38, 0.85, 0.60, 1.2, 0.85),
+    8: SpeakerStyle(190, 4.5, 4.3, 0.52, 1.12, 0.96, "Right", 0.28, 1.10, 0.70, 1.0, 1.0),
 }
 
 
@@ -65,7 +64,7 @@ class EmotionStyle:
     pitch_shift: float  # semitones added to the speaker's f0
     range_scale: float  # scale of pitch accents
     energy: float  # scale of loudness
-    rate: float  # scale of syllable rate (and periodic motion frequency)
+    rate: float  # scale of syllable rate (and so of the speech-locked rhythm of the motion)
     motion_energy: float  # scale of gesture amplitudes
     jitter: float  # scale of pitch and motion tremor
     posture: dict[str, tuple[float, float, float]] = field(default_factory=dict)  # joint -> (x, y, z) degrees

@@ -43,7 +43,6 @@ class GestureEvent:
     end: float
     peak: float  # beat: stroke time (peak hand speed); keyword: the stressed syllable onset
     strength: float  # 0..1
-    hands: tuple[str, ...]  # "Right" and/or "Left"
     keyword: str
 
     @property
@@ -95,6 +94,31 @@ class Timeline:
             ramps = np.minimum((times - (start - lead - ramp)) / ramp, ((end + lead + ramp) - times) / ramp)
             inside = np.maximum(inside, np.clip(ramps, 0.0, 1.0))
         return 0.5 - 0.5 * np.cos(np.pi * inside)
+
+    def beat_phase(self, times: np.ndarray) -> np.ndarray:
+        """(T,) rhythm phase in cycles: k at the onset of the k-th stressed syllable, linear in between (so its
+        rate is the local rate of stressed syllables), held before the first and after the last."""
+        anchors = self.syl_start[self.syl_stressed]
+        if len(anchors) == 0:
+            return np.zeros(len(times))
+        return np.interp(times, anchors, np.arange(len(anchors), dtype=np.float64))
+
+    def phrase_phase(self, times: np.ndarray) -> np.ndarray:
+        """(T,) phrase phase in cycles: from p to p + 1 over the p-th phrase, held in the pauses."""
+        if len(self.phrases) == 0:
+            return np.zeros(len(times))
+        return np.interp(times, self.phrases.reshape(-1), np.repeat(np.arange(len(self.phrases) + 1.0), 2)[1:-1])
+
+    def loudness(self, times: np.ndarray, smoothing: float = 0.12) -> np.ndarray:
+        """(T,) syllable loudness (``syl_gain`` over each syllable, 0 in pauses) smoothed by a Gaussian of
+        ``smoothing`` s."""
+        loud = np.zeros(len(times))
+        for start, end, gain in zip(self.syl_start, self.syl_end, self.syl_gain):
+            loud[(times >= start) & (times < end)] = gain
+        step = times[1] - times[0] if len(times) > 1 else 1.0
+        offsets = np.arange(-3 * smoothing, 3 * smoothing + step / 2, step)
+        kernel = np.exp(-0.5 * (offsets / smoothing) ** 2)
+        return np.convolve(loud, kernel / kernel.sum(), mode="same")
 
 
 def _choose_word(rng: np.random.Generator, keyword: bool) -> LexWord:
@@ -171,14 +195,11 @@ def make_timeline(rng: np.random.Generator, duration: float, speaker: SpeakerSty
 def _gesture_events(rng: np.random.Generator, timeline: Timeline, keyword_words: list, speaker: SpeakerStyle,
                     emotion: EmotionStyle) -> list[GestureEvent]:
     """Keyword gestures over keywords and beat strokes on the remaining pitch accents (sorted by start)."""
-    dominant = (speaker.dominant_hand,)
-    both = ("Right", "Left")
     events = []
     for word, start, end, onset in keyword_words:
         level = int(rng.choice(3, p=[0.5, 0.3, 0.2]))
-        hands = dominant if word.gesture == "deictic" else both
         events.append(GestureEvent(word.gesture, level, max(0.0, start - 0.35), min(timeline.duration, end + 0.25),
-                                   onset, 0.6 + 0.2 * level, hands, word.text))
+                                   onset, 0.6 + 0.2 * level, word.text))
     busy = [(e.start - 0.2, e.end + 0.2) for e in events]
     probability = min(1.0, speaker.beat_probability * emotion.motion_energy)
     last_stroke = -1.0
@@ -187,9 +208,8 @@ def _gesture_events(rng: np.random.Generator, timeline: Timeline, keyword_words:
             continue
         if rng.random() >= probability:
             continue
-        hands = both if rng.random() < 0.25 * emotion.motion_energy else dominant
         keyword = next(text for text, s, e in timeline.words if s <= onset < e)
         events.append(GestureEvent("beat", 0, max(0.0, onset - 0.2), min(timeline.duration, onset + 0.15),
-                                   float(onset), float(accent), hands, keyword))
+                                   float(onset), float(accent), keyword))
         last_stroke = onset
     return sorted(events, key=lambda e: e.start)
