@@ -13,9 +13,9 @@ import soundfile
 
 from hipkit.data.bvh import read_bvh
 from hipkit.data.skeleton import JOINT_INDEX, JOINTS, ROTATION_COLUMN
-from hipkit.data.synth import DEFAULT_MINUTES, MANIFEST, VERSION, WORD_VECTORS, synthesize
+from hipkit.data.synth import DEFAULT_MINUTES, MANIFEST, VERSION, WORD_VECTORS, synthesize, take_streams
 from hipkit.data.synth import motion as synth_motion
-from hipkit.data.synth import speech, styles, takes, timeline
+from hipkit.data.synth import properties, speech, styles, takes, timeline
 
 TINY = 0.3  # minutes: 3 takes per speaker, 4 s each
 NAMES = {2: "scott", 4: "lawrence", 6: "carla", 8: "catherine"}
@@ -112,8 +112,7 @@ def test_tiny_corpus_has_every_split(corpus):
 def test_default_plan_splits_emotions_and_size():
     plans = takes.plan_corpus(DEFAULT_MINUTES)
     splits = [split_by_rule(p.kind, p.take) for p in plans]
-    assert all(splits.count(s) >= 4 for s in ("train", "val", "test"))
-    assert 0.6 <= splits.count("train") / len(plans) <= 0.7
+    assert {s: splits.count(s) for s in ("train", "val", "test")} == {"train": 44, "val": 12, "test": 32}
     for split in ("train", "test"):
         assert {emotion_by_rule(p.kind, p.take) for p, s in zip(plans, splits) if s == split} == set(range(8))
     assert {p.kind for p in plans if split_by_rule(p.kind, p.take) == "train"} == {0, 1}
@@ -246,18 +245,93 @@ def test_brow_raises_go_with_head_nods(corpus):
     assert len(correlations) >= 4 and np.median(correlations) > 0.5
 
 
-def test_periodic_part_at_speaker_frequencies():
-    """The dominant forearm's spectrum (0.6-2 Hz) peaks at the speaker's arm frequency; speakers differ."""
-    for speaker_id in (4, 6):
-        speaker, emotion = styles.SPEAKER_STYLES[speaker_id], styles.EMOTION_STYLES[0]
-        rng = np.random.default_rng(1)
-        line = timeline.make_timeline(rng, 40.0, speaker, emotion, conversation=False)
-        rows = synth_motion.synthesize_motion(rng, line, speaker_id, speaker, emotion)
-        flexion = rows[:, ROTATION_COLUMN[JOINT_INDEX[f"{speaker.dominant_hand}ForeArm"]] + 2]
-        spectrum = np.abs(np.fft.rfft(flexion - flexion.mean()))
-        frequencies = np.fft.rfftfreq(len(flexion), 1 / 120)
-        band = (frequencies > 0.6) & (frequencies < 2.0)
-        assert frequencies[band][np.argmax(spectrum[band])] == pytest.approx(speaker.arm_frequency, abs=0.08)
+@functools.lru_cache(maxsize=None)
+def in_memory_takes(minutes: float = 20.0) -> tuple:
+    """(plan, timeline, audio, motion rows) of every take of a corpus of ``minutes``, synthesised without files."""
+    out = []
+    for plan in takes.plan_corpus(minutes):
+        speaker, emotion = styles.SPEAKER_STYLES[plan.speaker], styles.EMOTION_STYLES[plan.emotion]
+        streams = take_streams(plan, 0)
+        line = timeline.make_timeline(streams[0], plan.duration, speaker, emotion, conversation=plan.kind == 1)
+        audio = speech.synthesize_speech(streams[1], line, speaker, emotion)
+        out.append((plan, line, audio, synth_motion.synthesize_motion(streams[2], line, plan.speaker, speaker,
+                                                                       emotion)))
+    return tuple(out)
+
+
+def dominant(plan) -> str:
+    return styles.SPEAKER_STYLES[plan.speaker].dominant_hand
+
+
+def test_rhythm_and_phrase_phases_follow_the_timeline():
+    line = timeline.make_timeline(np.random.default_rng(0), 12.0, styles.SPEAKER_STYLES[2], styles.EMOTION_STYLES[0],
+                                  False)
+    stressed = line.syl_start[line.syl_stressed]
+    assert np.allclose(line.beat_phase(stressed), np.arange(len(stressed)))  # one cycle per stressed syllable
+    middle = (stressed[1] + stressed[2]) / 2
+    assert line.beat_phase(np.array([middle]))[0] == pytest.approx(1.5)
+    (start, end), (next_start, _) = line.phrases[0], line.phrases[1]
+    assert np.allclose(line.phrase_phase(np.array([start, (start + end) / 2, end, (end + next_start) / 2])),
+                       [0.0, 0.5, 1.0, 1.0])  # one cycle per phrase, held in the pause
+    times = np.arange(0, 14.0, 1 / 120)  # past the file's 12 s: no syllables there
+    loud = line.loudness(times)
+    assert loud[times > 12.5].max() < 1e-6 and loud.max() > 0.5
+
+
+def test_arms_rest_or_hold_in_pauses():
+    """Generator version 2 moved the arms as fast in pauses as in words (ratio 0.82-1.08)."""
+    ratios = [properties.speech_pause_speed_ratio(properties.arm_speed(rows, dominant(plan)),
+                                                  [(start, end, word) for word, start, end in line.words])
+              for plan, line, _, rows in in_memory_takes()]
+    assert np.median(ratios) > 1.6 and np.mean(np.array(ratios) > 1.0) > 0.9
+
+
+def test_arm_speed_follows_the_audio_energy():
+    """Correlation at 1 s smoothing with the take's own audio, against the next take's (same length)."""
+    data = in_memory_takes()
+    own, other = [], []
+    for i, (plan, _, audio, rows) in enumerate(data):
+        speed = properties.arm_speed(rows, dominant(plan))
+        own.append(properties.energy_correlation(speed, audio, speech.SAMPLE_RATE))
+        other.append(properties.energy_correlation(speed, data[(i + 1) % len(data)][2], speech.SAMPLE_RATE))
+    assert np.median(own) > 0.45 and np.median(own) > np.median(other) + 0.35
+
+
+def test_phase_parameters_are_predictable_from_the_own_audio_only():
+    """A ridge regression on windowed audio features predicts the held-out forearm's window amplitude and phase
+    from the take's own audio, not from another take's (every other pairing of the test takes)."""
+    def pairs(split: str, shift: int = 0) -> list:
+        chosen = [(plan, audio, rows) for plan, _, audio, rows in in_memory_takes() if plan.split == split]
+        return [(properties.forearm_velocity(rows, dominant(plan)),
+                 properties.audio_features(chosen[(i + shift) % len(chosen)][1], speech.SAMPLE_RATE,
+                                           len(rows) // 8))
+                for i, (plan, _, rows) in enumerate(chosen)]
+
+    train = pairs("train")
+    own = properties.phase_oracle(train, pairs("test"))
+    others = [properties.phase_oracle(train, pairs("test", shift)) for shift in (1, 2, 3)]
+    for key, margin in (("A", 0.1), ("S", 0.06)):
+        assert own[key] > max(o[key] for o in others) + margin, (key, own, others)
+
+
+def test_phase_parameters_of_a_known_window():
+    t = np.arange(properties.WINDOW)
+    window = 2.0 * np.sin(2 * np.pi * 3 * (t - 16) / properties.WINDOW + np.pi / 2)[None]  # bin 3, cos at the centre
+    amplitude, frequency, phase, bins = properties.phase_parameters(window)
+    assert amplitude[0] == pytest.approx(2.0, rel=1e-6) and frequency[0] == pytest.approx(3 * 15 / 33)
+    assert bins[0] == 2 and phase[0] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_one_to_many_choices_hold_a_share_of_the_arm_variance():
+    """Redraws of the motion of one speech timeline differ (hands, shapes, sizes, holds) but share most variance."""
+    shares = []
+    for plan, line, _, _ in in_memory_takes()[:8]:
+        speaker, emotion = styles.SPEAKER_STYLES[plan.speaker], styles.EMOTION_STYLES[plan.emotion]
+        streams = take_streams(plan, 0, 7)
+        draws = np.stack([synth_motion.synthesize_motion(streams[k], line, plan.speaker, speaker, emotion)
+                          for k in (2, 4, 5, 6)])
+        shares.append(properties.choice_share(draws, speaker.dominant_hand))
+    assert 0.05 < np.mean(shares) < 0.4
 
 
 def test_deterministic_rerun_and_seed(corpus, tmp_path):
@@ -283,3 +357,20 @@ def test_deterministic_rerun_and_seed(corpus, tmp_path):
     assert bvh.read_bytes() == (corpus / bvh.relative_to(again)).read_bytes()  # regenerated, not kept
     with pytest.raises(ValueError, match="minutes must be > 0"):
         takes.plan_corpus(0)
+
+
+def test_older_generator_corpus_of_another_size_is_regenerated(corpus, tmp_path):
+    """An embedded corpus written by an older generator (here: another size, a take the new plan lacks) is
+    replaced in place, its stale takes deleted; a current corpus of another size is still refused."""
+    old = synthesize(tmp_path / "old", minutes=TINY, seed=0, progress=False)
+    stale = old / "2" / "2_scott_0_99_99.bvh"
+    stale.write_text("a take of the older plan")
+    manifest = json.loads((old / MANIFEST).read_text())
+    files = manifest["files"] + ["2/2_scott_0_99_99.bvh"]
+    (old / MANIFEST).write_text(json.dumps({**manifest, "version": VERSION - 1, "minutes": 28.0, "files": files}))
+    synthesize(old, minutes=TINY, seed=0, progress=False)
+    assert not stale.exists() and json.loads((old / MANIFEST).read_text())["version"] == VERSION
+    for base in stems(corpus):
+        assert (old / base.relative_to(corpus)).with_suffix(".bvh").read_bytes() == base.with_suffix(".bvh").read_bytes()
+    with pytest.raises(FileExistsError, match="minutes"):
+        synthesize(old, minutes=2 * TINY, seed=0, progress=False)
