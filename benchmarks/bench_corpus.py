@@ -12,7 +12,8 @@ is, so a corpus written by an older generator can be measured too) and prints, o
   split from the audio; correlation of the windows' A and F and the phase concordance of S, own vs another take's
   audio;
 - the share of the arm's variance that the one-to-many choices hold (``--redraws`` motion draws of each test take's
-  speech timeline; current generator only).
+  speech timeline; current generator only), and the phase concordance between two such draws (the ceiling of any
+  predictor of S from speech).
 """
 from __future__ import annotations
 
@@ -67,7 +68,7 @@ def measure(root: Path, redraws: int) -> None:
               f"phase concordance S {score['S']:.3f}")
     if manifest["version"] != VERSION or redraws < 2:
         return
-    shares = []
+    shares, concordance = [], []
     for plan in (p for p in takes.plan_corpus(manifest["minutes"]) if p.split == "test"):
         speaker, emotion = styles.SPEAKER_STYLES[plan.speaker], styles.EMOTION_STYLES[plan.emotion]
         streams = take_streams(plan, manifest["seed"], 4 + redraws)
@@ -75,8 +76,11 @@ def measure(root: Path, redraws: int) -> None:
         draws = np.stack([motion.synthesize_motion(streams[k], line, plan.speaker, speaker, emotion)
                           for k in [2, *range(4, 4 + redraws - 1)]])
         shares.append(properties.choice_share(draws, speaker.dominant_hand))
+        concordance.append(properties.redraw_phase_concordance(draws, speaker.dominant_hand))
     print(f"share of the dominant arm's variance held by the one-to-many choices ({redraws} draws of each test "
           f"take's speech): mean {np.mean(shares):.2f} (range {min(shares):.2f}-{max(shares):.2f})")
+    print(f"phase concordance of the forearm's windows between two draws of the same speech (how far the speech "
+          f"determines the phase S): mean {np.mean(concordance):.2f}")
 
 
 def main() -> None:

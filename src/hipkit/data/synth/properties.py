@@ -13,7 +13,9 @@
   concordance mean(A cos 2 pi (S_pred - S)) / mean(A) with S_pred read at the real window's dominant bin (1:
   locked, 0: unrelated). Run once with each take's own audio and once with another take's.
 - ``choice_share``: the share of the dominant arm's rotation variance that the speech does not determine: the mean
-  over frames of the variance across motion redraws of one speech timeline, over the variance of all frames.
+  over frames of the variance across motion redraws of one speech timeline, over the variance of all frames;
+  ``redraw_phase_concordance``: the phase concordance (as above) between two such redraws, the ceiling of any
+  predictor of S from the speech.
 """
 from __future__ import annotations
 
@@ -139,6 +141,13 @@ def choice_share(redraws: np.ndarray, side: str) -> float:
     """Share of the arm's rotation variance left free by the speech, from (D, F, 228) redraws of one take."""
     arm = redraws[:, :, arm_columns(side)]
     return float(arm.var(axis=0).mean() / arm.reshape(-1, arm.shape[-1]).var(axis=0).mean())
+
+
+def redraw_phase_concordance(redraws: np.ndarray, side: str) -> float:
+    """Phase concordance of the forearm windows of the first two of (D, F, 228) redraws of one take's speech."""
+    first, second = (_windows(forearm_velocity(rows, side)) for rows in redraws[:2])
+    amplitude, _, phase, bins = phase_parameters(first)
+    return float((amplitude * np.cos(2 * np.pi * (phase_parameters(second, bins)[2] - phase))).sum() / amplitude.sum())
 
 
 def read_take(base: Path) -> tuple[np.ndarray, np.ndarray, int, list[tuple[float, float, str]]]:
