@@ -13,7 +13,8 @@ Generative process (per file; every random draw comes from ``SeedSequence([seed,
 1. **Takes** (``takes``): per speaker a fixed pool of speech takes ``0_k`` and conversation takes ``1_k`` chosen
    under BEAT's split rule (test / val / train) so every split and all 8 emotions appear; the take index sets the
    emotion as in BEAT (0-64 neutral, 65-72 happiness, ... 111-118 disgust; conversations neutral). All files of a
-   corpus share one length: total minutes / file count (default 28 min -> 72 files of 23.25 s, 44 train).
+   corpus share one length: total minutes / file count (default 35.2 min -> 88 files of 24 s: 44 train, 12 val,
+   32 test).
 2. **Speech timeline** (``timeline``, ``lexicon``): phrases of 3-10 words from a 382-word vocabulary (function
    words, content words, deictic / iconic / metaphoric keywords), split into syllables with lexical stress,
    separated by pauses; per syllable a vowel, an onset consonant, loudness and pitch-accent strength. Speaker
@@ -25,10 +26,12 @@ Generative process (per file; every random draw comes from ``SeedSequence([seed,
    level l/m/h); other pitch accents get beat strokes (``01_beat``) at the speaker's beat rate; strong accents are
    emphasis events shared by face (brow raise) and body (nod, torso lean).
 5. **Motion** (``motion``, ``gestures``, ``rest_pose``), 120 fps, 75 joints / 228 channels, degrees: rest vs.
-   speaking posture by speech activity (rest pose in pauses) + emotion posture; a periodic part (torso / root
-   sway and arm oscillation at speaker-specific frequencies, 3 harmonics, speaker-fixed phases, slow drift); a
-   non-periodic part (beat strokes whose wrist speed peaks at the stressed-syllable onset, point / shape /
-   open-palm keyword gestures, emphasis nods); fingers curling with the hand gesture; low-passed noise.
+   speaking posture by speech activity (retract in long pauses, hold in short ones) + emotion posture; a periodic
+   part locked to the speech (an arm rhythm with one cycle per stressed syllable and loudness- and arousal-driven
+   amplitude, torso sway with one cycle per phrase, a small free-running idle sway); a non-periodic part (beat
+   strokes whose wrist speed peaks at the stressed-syllable onset, point / shape / open-palm keyword gestures,
+   emphasis nods); one-to-many choices from the motion stream (hands, shape variant, size, hold); fingers curling
+   with the hand gesture; low-passed noise.
 6. **Face** (``face``), 60 fps, 52 ARKit shapes: jaw / lips follow the syllable envelope and vowel shape (lip
    sync), plosive closures, blinks, gaze wander, brow raises on emphasis events, emotion baseline expressions.
 7. **Annotations** (``writers``): emotion CSV (one interval, score = class), semantic TXT (gesture intervals and
@@ -36,8 +39,8 @@ Generative process (per file; every random draw comes from ``SeedSequence([seed,
 8. **Word vectors** (``word_vectors``): ``<out>/word_vectors.vec``, fastText-format 300-d vectors of the vocabulary
    whose words cluster by class (function, content, deictic, iconic, metaphoric), the stand-in for fastText.
 
-Speaker styles (``styles``): voice pitch and range, tempo, loudness, formant scale, body size, dominant hand, sway
-and arm frequencies, gesture size, beat rate, facial expressiveness, pause length. Emotion styles modulate voice
+Speaker styles (``styles``): voice pitch and range, tempo, loudness, formant scale, body size, dominant hand, idle
+sway frequency, gesture size, beat rate, facial expressiveness, pause length. Emotion styles modulate voice
 (pitch, range, energy, rate), motion (energy, speed, posture, tremor) and face (baseline blendshapes).
 """
 from __future__ import annotations

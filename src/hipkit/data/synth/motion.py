@@ -6,21 +6,33 @@ Angles (degrees) are built per joint as (x, y, z) and written in the channel ord
 1. **Posture**: a rest posture (arms hanging, elbows slightly bent, fingers relaxed) blended with a speaking
    posture (hands in front of the torso, the dominant hand higher) by the speech activity of the timeline
    (``Timeline.speaking``: hands reach gesture space 0.15 s before a phrase and leave it 0.15 s after, 0.5 s ramps),
-   so the speaker is at rest in pauses longer than 1.3 s; plus the emotion's posture offsets (``EmotionStyle``).
-2. **Periodic part**: torso / neck / hip sway and root translation at the speaker's ``sway_frequency`` and an arm
-   oscillation at its ``arm_frequency`` (both times the emotion's rate), each with 3 harmonics (1, 0.45, 0.2) whose
-   phases are fixed per speaker (seeded by the speaker id, so they are shared by all files of a speaker); the arm
-   oscillation grows from 25 % at rest to 100 % while speaking. The phase drifts slowly (+-5 % frequency).
-3. **Non-periodic part**: beat strokes (``gestures.stroke_bump``: forearm lifts, then drops fast with the wrist
-   flicking, speed peak at the accented syllable onset), keyword gestures over the semantic intervals
-   (``gestures.KEYWORD_POSES``), and nods / torso leans on emphasis events (``Timeline.emphasis_curve``, the same
-   curve that raises the brows in the face).
-4. **Fingers** follow the hands: one curl per hand (relaxed 0.35 at rest, 0.25 while speaking, tightening with
+   so the speaker retracts to rest in pauses longer than 1.3 s and holds in shorter ones; plus the emotion's posture
+   offsets (``EmotionStyle``).
+2. **Periodic part, locked to the speech**: the arms move with a rhythm whose phase is
+   ``Timeline.beat_phase`` (one cycle per stressed syllable, so its rate tracks the local rate of stressed syllables
+   and its phase locks to their onsets), 3 harmonics (1, 0.45, 0.2; the fundamental's phase 0 at each onset, the
+   others' fixed per speaker), amplitude = the speaker's gesture size x the emotion's motion energy (arousal) x the
+   syllable loudness (``Timeline.loudness``, 0 in pauses, so the rhythm stops when the speaker does). The torso,
+   neck and hips sway and the root translates with ``Timeline.phrase_phase`` (one cycle per phrase, upright in the
+   pauses). A small free-running part remains: an idle sway at the speaker's ``sway_frequency`` (drifting +-5 %,
+   random phase) at ``IDLE_SHARE`` of the phrase sway.
+3. **Non-periodic part**: beat strokes at the accents the timeline chose (``gestures.stroke_bump``: slow
+   preparation, fast stroke, speed peak at the accented syllable onset), keyword gestures over the semantic intervals
+   (``gestures.KEYWORD_POSES``), nods / torso leans on emphasis events (``Timeline.emphasis_curve``, the curve that
+   raises the brows in the face).
+4. **One-to-many choices**, drawn from the motion stream (so speech does not determine them; a redraw of the motion
+   of the same timeline makes them again): which hands a gesture uses (beats: dominant 0.6, other 0.15, both 0.25;
+   deictic: dominant 0.75, other 0.25; iconic and metaphoric: both 0.6, dominant 0.4), which of the two shapes of
+   its kind (``BEAT_STROKES``, ``KEYWORD_POSES``), its size (log-normal, sigma 0.3) and how long a keyword gesture
+   holds after its word (up to 0.5 s more).
+5. **Fingers** follow the hands: one curl per hand (relaxed 0.35 at rest, 0.25 while speaking, tightening with
    strokes, blended to each keyword gesture's targets; the index finger and thumb separately for pointing).
-5. **Noise**: low-passed (1.5 Hz) Gaussian noise, 0.1 deg on body joints, 0.3 on fingers, 0.025 on legs, scaled by
-   the emotion's jitter. Root translation starts at (0, 0, 0). (Generator version 1 had four times this noise: on
-   the per-channel normalised pose it made most of the finger and leg variance independent of speech, so that even
-   the conditional mean E[motion | speech] scored a worse FGD than real motion paired with the wrong audio.)
+6. **Noise**: low-passed (1.5 Hz) Gaussian noise, 0.1 deg on body joints, 0.3 on fingers, 0.025 on legs, scaled by
+   the emotion's jitter. Root translation starts at (0, 0, 0).
+
+Generator version 1 had four times this noise (it made most of the normalised finger and leg variance independent
+of speech); version 2 ran the arm oscillation and the sway at speaker-fixed frequencies with random phases, free of
+the speech, and moved the arms as much in pauses as in words.
 """
 from __future__ import annotations
 

@@ -13,6 +13,10 @@
   random level l/m/h; accented syllables outside keyword gestures get a beat stroke (probability = the speaker's
   ``beat_probability`` times the emotion's motion energy, at least 0.6 s apart) whose hand speed peaks at the
   syllable onset. Strong accents (>= 0.7) are "emphasis" events: brow raise in the face, nod and lean in the body.
+  Which hands and which shape a gesture takes is the motion's choice (``motion``), not the timeline's.
+- Drives of the motion derived from the speech alone: ``Timeline.beat_phase`` (one cycle per stressed syllable),
+  ``Timeline.phrase_phase`` (one cycle per phrase), ``Timeline.loudness`` (smoothed syllable loudness),
+  ``Timeline.speaking`` (speech activity) and ``Timeline.emphasis_curve`` (shared with the face).
 """
 from __future__ import annotations
 
