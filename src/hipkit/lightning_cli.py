@@ -19,6 +19,7 @@ from lightning.pytorch.cli import LightningArgumentParser, LightningCLI
 from hipkit import runs, stages
 from hipkit.atomic import atomic_write_text
 from hipkit.registry import load_plugins
+from hipkit.systems import file_states
 from hipkit.systems.base import System
 
 DEFAULT_STAGE_TRAINER = {"max_epochs": 10}
@@ -126,10 +127,13 @@ class HipkitCLI(LightningCLI):
         self._report(self.trainer.test(model, datamodule=datamodule, ckpt_path=ckpt_path, verbose=False, **kwargs))
 
     def _report(self, results: list[dict[str, float]]) -> None:
-        """Print the test metrics and keep them in ``runs/<name>/test_metrics.json`` (rank 0)."""
+        """Print the test metrics; keep ``test_file_states.pt`` (the system's per-file metric states,
+        ``hipkit.systems.file_states``; an older one is removed when the test kept none) and then
+        ``runs/<name>/test_metrics.json`` (rank 0)."""
         if not self.trainer.is_global_zero:
             return
         print(format_metrics(results), flush=True)
+        file_states.write(runs.run_dir(self.run_name), getattr(self.model, "test_file_states", None))
         metrics = {k: float(v) for result in results for k, v in result.items()}
         atomic_write_text(runs.run_dir(self.run_name) / "test_metrics.json",
                           json.dumps(metrics, indent=2, sort_keys=True))

@@ -9,6 +9,7 @@ from torch import nn
 
 from hipkit.components.base import load_word_vectors
 from hipkit.components.fgd_autoencoder import FGDAutoencoder
+from hipkit.systems import file_states
 from hipkit.systems.evaluation import GestureEvaluation
 
 
@@ -33,7 +34,9 @@ class System(L.LightningModule):
         metrics_mode: ``official`` reproduces the official evaluation code and its quirks; ``corrected`` fixes them.
 
     Subclasses' ``validation_step``/``test_step`` return ``{"pose": (B, T, 141), "face": (B, T, F)}`` (normalised);
-    the base scores them with ``GestureEvaluation`` and logs ``val/<metric>`` and ``test/<metric>``.
+    the base scores them with ``GestureEvaluation`` and logs ``val/<metric>`` and ``test/<metric>``. When each test
+    batch is one dataset item (a whole file), a test also keeps every file's metric states in
+    ``test_file_states`` (``hipkit.systems.file_states``; ``hipkit fit|test`` saves them in the run folder).
     """
 
     def __init__(self, fgd: FGDAutoencoder | None = None, metrics_mode: str = "official") -> None:
@@ -44,6 +47,9 @@ class System(L.LightningModule):
         if fgd is not None and fgd.official_weights is not None:
             self.stage_checkpoints["fgd"] = Path(fgd.official_weights)
         self.data_info: dict | None = None  # set from the DataModule in setup, saved in checkpoints
+        self.test_file_states: file_states.FileStates | None = None  # of the last test
+        self._test_files: list[tuple[int, str]] | None = None  # (dataset index, file name) per test batch
+        self._file_states: dict[tuple[int, str], dict] = {}
 
     def stages(self) -> dict[str, L.LightningModule]:
         """Components trained before the system, by the name of their constructor argument (e.g. ``pd``, ``face``).
@@ -110,15 +116,24 @@ class System(L.LightningModule):
     def on_load_checkpoint(self, checkpoint: dict) -> None:
         self.data_info = checkpoint.get("hipkit_data")
 
-    def _score(self, loop: str, outputs: dict, batch: dict) -> None:
-        if self.evaluations is not None and isinstance(outputs, dict) and "pose" in outputs:
+    def _score(self, loop: str, outputs: dict, batch: dict, file: tuple[int, str] | None = None) -> None:
+        """Update the loop's evaluation; with ``file`` (dataset index, name) keep that file's own states too."""
+        if self.evaluations is None or not isinstance(outputs, dict) or "pose" not in outputs:
+            return
+        if file is None:
             self.evaluations[loop].update(outputs, batch)
+        else:
+            self._file_states[file] = self.evaluations[loop].update_file(outputs, batch)
 
     def on_validation_batch_end(self, outputs, batch, batch_idx, dataloader_idx=0) -> None:
         self._score("val", outputs, batch)
 
+    def on_test_epoch_start(self) -> None:
+        self._test_files, self._file_states = file_states.batch_files(self.trainer.test_dataloaders), {}
+        self.test_file_states = None
+
     def on_test_batch_end(self, outputs, batch, batch_idx, dataloader_idx=0) -> None:
-        self._score("test", outputs, batch)
+        self._score("test", outputs, batch, None if self._test_files is None else self._test_files[batch_idx])
 
     def _log_evaluation(self, loop: str) -> None:
         if self.evaluations is None or self.trainer.sanity_checking:
@@ -133,4 +148,8 @@ class System(L.LightningModule):
         self._log_evaluation("val")
 
     def on_test_epoch_end(self) -> None:
+        if self._test_files is not None and self.evaluations is not None:
+            files = file_states.gather(self._file_states)
+            self.test_file_states = file_states.FileStates.from_evaluation(self.evaluations["test"].metrics, files,
+                                                                           "test/") if files else None
         self._log_evaluation("test")

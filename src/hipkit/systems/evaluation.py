@@ -67,3 +67,27 @@ class GestureEvaluation(nn.Module):
         for metric in self.metrics.values():
             metric.reset()
         self.updated.clear()
+
+    def states(self) -> dict[str, dict[str, torch.Tensor]]:
+        """{metric: {state: tensor}} of the metrics that got data (detached CPU copies)."""
+        return {name: {state: value.detach().cpu().clone() for state, value in self.metrics[name].metric_state.items()}
+                for name in self.metrics if name in self.updated}
+
+    def update_file(self, out: dict[str, torch.Tensor],
+                    batch: dict[str, torch.Tensor]) -> dict[str, dict[str, torch.Tensor]]:
+        """``update`` with one whole test file; returns what that file alone gave, as ``states()``.
+
+        The totals become old totals + the file's states, so summing every file's states in test order reproduces
+        them exactly (``hipkit.systems.file_states``).
+        """
+        totals, updated = self.states(), set(self.updated)
+        self.reset()
+        self.update(out, batch)
+        file = self.states()
+        for name, states in totals.items():
+            metric = self.metrics[name]
+            for state, value in states.items():
+                current = getattr(metric, state)
+                setattr(metric, state, current + value.to(current.device))
+        self.updated |= updated
+        return file

@@ -1,0 +1,169 @@
+"""Per-file metric states of a test: a run's test metrics recomputed on any list of its test files (for the paired
+bootstrap of ``hipkit.ablation.stats``).
+
+Every metric of ``GestureEvaluation`` accumulates sums (FGD: float64 feature sums, outer-product sums and window
+counts; the others a float64 numerator and denominator), so the value of a list of files is the metric's
+``compute`` on the sums of the files' states. ``hipkit fit|test`` writes them next to ``test_metrics.json`` as
+``runs/<run>/test_file_states.pt``, loadable with ``torch.load(path, weights_only=True)``::
+
+    {"format": 1,
+     "metrics": {"test/FGD": {"kind": "fgd", "mode": "official"}, "test/SRGR": {"kind": "ratio"}, ...},
+     "files": {"<file name>": {"test/FGD": {"real_sum": (D,), "real_outer": (D, D), "real_n": (),
+                                           "fake_sum": (D,), "fake_outer": (D, D), "fake_n": ()},
+                               "test/SRGR": {"numerator": (), "denominator": ()}, ...}, ...}}
+
+``files`` is in test order (dataset order) and holds what each file alone added (float64 CPU tensors): summing
+every file's states in that order reproduces the logged totals bit for bit. Kept are the metrics whose value is
+known from their states: ``ratio`` = a ``SumRatio`` (numerator / denominator), ``fgd`` = ``FGD`` (mean and
+covariance from the sums, then the Fréchet distance in ``mode``). A file is one test batch holding one dataset item
+(BEAT's whole-file test batches), named by the dataset's ``tracks[i].name`` (``item<i>`` without one).
+"""
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+from torch import nn
+from torch.utils.data import DataLoader, IterableDataset
+from torchmetrics import Metric
+
+from hipkit.atomic import atomic_path
+from hipkit.metrics.fgd import FGD
+from hipkit.metrics.ratio import SumRatio
+
+FILE_NAME = "test_file_states.pt"
+FORMAT = 1
+States = dict[str, torch.Tensor]  # {state name: tensor} of one metric
+
+
+def recompute_spec(metric: Metric) -> dict | None:
+    """How ``metric``'s value follows from its summed states ({"kind": ...}), or None when that is not known."""
+    if type(metric).compute is FGD.compute:
+        return {"kind": "fgd", "mode": metric.mode}
+    if type(metric).compute is SumRatio.compute:
+        return {"kind": "ratio"}
+    return None
+
+
+class _StatesOnly(nn.Module):
+    """Stands in for the FGD encoder when only ``compute`` (from states) is called."""
+
+    def __init__(self, num_features: int) -> None:
+        super().__init__()
+        self.num_features = num_features
+
+
+class _Ratio(SumRatio):
+    """A ``SumRatio`` that only computes from given states."""
+
+    nothing_scored = "the files give it no data (denominator 0)"
+
+    def update(self) -> None:
+        raise NotImplementedError("_Ratio only computes from summed states")
+
+
+def metric_value(spec: dict, states: States) -> float:
+    """The metric's value from its summed states, by the metric's own ``compute``; ValueError when undefined."""
+    if spec["kind"] == "fgd":
+        metric: Metric = FGD(_StatesOnly(int(states["real_sum"].shape[0])), mode=spec["mode"])
+    elif spec["kind"] == "ratio":
+        metric = _Ratio()
+    else:
+        raise ValueError(f"unknown metric kind {spec['kind']!r}; known: fgd, ratio")
+    for name, value in states.items():
+        setattr(metric, name, value)
+    return float(type(metric).compute(metric))  # the class's compute: torchmetrics' wrapper wants an update first
+
+
+@dataclass
+class FileStates:
+    """{metric key: recompute spec} and {file name: {metric key: states}} (format in the module docstring)."""
+
+    metrics: dict[str, dict]
+    files: dict[str, dict[str, States]]
+
+    @classmethod
+    def from_evaluation(cls, metrics: dict[str, Metric], files: dict[str, dict[str, States]],
+                        prefix: str) -> FileStates:
+        """From ``files`` = {file name: {metric name: states}} of the evaluation's ``metrics``; keys get ``prefix``
+        (the logged name, e.g. ``test/FGD``); metrics without a recompute spec are left out."""
+        specs = {name: spec for name, metric in metrics.items() if (spec := recompute_spec(metric)) is not None}
+        return cls({prefix + name: spec for name, spec in specs.items()},
+                   {file: {prefix + name: states for name, states in per_metric.items() if name in specs}
+                    for file, per_metric in files.items()})
+
+    def summed(self, key: str, names: Sequence[str]) -> States:
+        """The states of metric ``key`` summed over ``names`` in order (a name may repeat: a resample)."""
+        total: States | None = None
+        for name in names:
+            states = self.files[name].get(key)
+            if states is not None:
+                total = dict(states) if total is None else {s: total[s] + v for s, v in states.items()}
+        if total is None:
+            raise ValueError(f"no file of the {len(names)} given has states of {key}")
+        return total
+
+    def value(self, key: str, names: Sequence[str]) -> float:
+        return metric_value(self.metrics[key], self.summed(key, names))
+
+    def values(self) -> dict[str, float]:
+        """Every metric on all files: the logged test metrics."""
+        return {key: self.value(key, list(self.files)) for key in self.metrics}
+
+    def save(self, path: Path) -> None:
+        with atomic_path(path) as temp:
+            torch.save({"format": FORMAT, "metrics": self.metrics, "files": self.files}, temp)
+
+    @classmethod
+    def load(cls, path: Path) -> FileStates:
+        """Read and check a saved file; ValueError naming the file and the field when it does not fit."""
+        try:
+            raw = torch.load(path, weights_only=True)
+        except Exception as error:  # noqa: BLE001 - any unreadable file is reported the same way
+            raise ValueError(f"{path}: cannot read per-file states: {error}") from error
+        if not isinstance(raw, dict) or raw.get("format") != FORMAT:
+            raise ValueError(f"{path}: expected a dict with format {FORMAT}, got "
+                             f"{raw.get('format') if isinstance(raw, dict) else type(raw).__name__}")
+        metrics, files = raw.get("metrics"), raw.get("files")
+        if not isinstance(metrics, dict) or not all(isinstance(s, dict) and "kind" in s for s in metrics.values()):
+            raise ValueError(f"{path}: metrics: expected {{metric key: {{kind: ...}}}}")
+        if not isinstance(files, dict) or not files:
+            raise ValueError(f"{path}: files: expected a non-empty {{file name: {{metric key: states}}}}")
+        for name, per_metric in files.items():
+            for key, states in per_metric.items():
+                if key not in metrics or not all(isinstance(v, torch.Tensor) for v in states.values()):
+                    raise ValueError(f"{path}: files.{name}.{key}: expected tensors of a metric listed in metrics")
+        return cls(metrics, files)
+
+
+def write(folder: Path, states: FileStates | None) -> None:
+    """Save ``states`` as ``<folder>/test_file_states.pt``; with None remove an older file (it would belong to
+    another test)."""
+    path = Path(folder) / FILE_NAME
+    if states is None:
+        path.unlink(missing_ok=True)
+    else:
+        states.save(path)
+
+
+def batch_files(loaders: object) -> list[tuple[int, str]] | None:
+    """(dataset index, file name) of each batch of a test loader, or None when the test is not one dataset item
+    per batch of a single map-style loader (then no per-file states are kept)."""
+    if not isinstance(loaders, DataLoader) or isinstance(loaders.dataset, IterableDataset):
+        return None
+    batches = [[i] for i in loaders.sampler] if loaders.batch_sampler is None else list(loaders.batch_sampler)
+    if any(len(indices) != 1 for indices in batches):
+        return None
+    tracks = getattr(loaders.dataset, "tracks", None)
+    return [(i, str(tracks[i].name) if tracks is not None else f"item{i}") for [i] in batches]
+
+
+def gather(files: dict[tuple[int, str], dict]) -> dict[str, dict]:
+    """{(dataset index, name): states} of this process -> {name: states} of all processes, in dataset order."""
+    if torch.distributed.is_available() and torch.distributed.is_initialized():
+        parts: list = [None] * torch.distributed.get_world_size()
+        torch.distributed.all_gather_object(parts, files)
+        files = {k: v for part in parts for k, v in part.items()}
+    return {name: states for (_, name), states in sorted(files.items(), key=lambda item: item[0][0])}
