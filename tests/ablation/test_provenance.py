@@ -1,0 +1,49 @@
+"""A run's budget (ablation_config.yaml) and evaluator (evaluator.json), read for the table's caption and flags."""
+import json
+
+import pytest
+
+from hipkit.ablation.provenance import budget_text, read_budget, read_evaluator
+
+
+def test_budget_is_the_gesture_trainer_limits_and_the_stages_block(tmp_path):
+    assert read_budget(tmp_path) is None and budget_text(None) == "unknown (no ablation_config.yaml)"
+    (tmp_path / "ablation_config.yaml").write_text(
+        "trainer:\n  max_epochs: 40\n  max_time: 00:01:00:00\n  log_every_n_steps: 5\n"
+        "stages:\n  fgd: {max_epochs: 15, log_every_n_steps: 5}\n  pd: {max_epochs: 30}\n")
+    budget = read_budget(tmp_path)
+    assert budget == {"trainer": {"max_epochs": 40, "max_steps": None, "max_time": "00:01:00:00"},
+                      "stages": {"fgd": {"max_epochs": 15, "log_every_n_steps": 5}, "pd": {"max_epochs": 30}}}
+    assert budget_text(budget) == ("trainer {max_epochs: 40, max_steps: null, max_time: '00:01:00:00'}; "
+                                   "stages {fgd: {max_epochs: 15, log_every_n_steps: 5}, pd: {max_epochs: 30}}")
+
+
+def test_an_unusable_config_names_the_file_and_field(tmp_path):
+    path = tmp_path / "ablation_config.yaml"
+    path.write_text("trainer: [1, 2]\n")
+    with pytest.raises(ValueError, match=f"{path}: trainer: expected a mapping"):
+        read_budget(tmp_path)
+    path.write_text("trainer: {a: [\n")
+    with pytest.raises(ValueError, match=f"{path}: cannot read the resolved config"):
+        read_budget(tmp_path)
+
+
+def test_evaluator_from_either_record_form(tmp_path):
+    assert read_evaluator(tmp_path).identity is None
+    path = tmp_path / "evaluator.json"
+    path.write_text(json.dumps({"source": "official", "stage": None, "file": "w.bin", "file_sha256": "1" * 64,
+                                "weights_sha256": "2" * 64}))
+    flat = read_evaluator(tmp_path)
+    assert flat.identity == (("fgd", "2" * 64),) and flat.label == "fgd sha256 22222222 (official)"
+    path.write_text(json.dumps({"fgd": {"stage": "fgd-00ff", "key": "00ff", "sha256": "2" * 64}}))
+    nested = read_evaluator(tmp_path)
+    assert nested.identity == flat.identity and nested.label == "fgd sha256 22222222 (fgd-00ff)"
+
+
+def test_an_unreadable_evaluator_is_reported_not_fatal(tmp_path):
+    path = tmp_path / "evaluator.json"
+    path.write_text("{not json")
+    broken = read_evaluator(tmp_path)
+    assert broken.identity.startswith("unreadable") and broken.label.startswith("unreadable evaluator.json")
+    path.write_text(json.dumps({"fgd": {"stage": "fgd-00ff"}}))
+    assert read_evaluator(tmp_path).label == "evaluator.json without a sha256"
