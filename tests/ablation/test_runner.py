@@ -121,7 +121,7 @@ def test_failed_variant_does_not_stop_the_others_and_a_rerun_finishes(tmp_path, 
     score, other = rows["more"]["metrics"]["Score"], rows["more"]["metrics"]["Other"]
     assert (score["mean"], score["delta"], score["paper_delta"]) == (3.5, 2.5, -2.5)
     assert (other["mean"], other["delta"], other["paper_delta"]) == (7.0, 5.0, None)
-    assert "| more | 3.5 | 7.5 | +2.5 | −2.5 | 7 | 1 | +5 |  | ok |" in (runs / "toy" / "results.md").read_text()
+    assert "| more | 3.5 | 7.5 | +2.5 |  | −2.5 | 7 | 1 | +5 |  |  | ok |" in (runs / "toy" / "results.md").read_text()
 
     plan.write_text(plan.read_text().replace("level: 3.5", "level: 4.0"))  # edited plan: no silent reuse
     with pytest.raises(PlanError, match=r"1 run\(s\) were made with another config(.|\n)*-    level: 3.5"):

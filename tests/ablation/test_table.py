@@ -1,13 +1,19 @@
-"""The results table: values from test_metrics.json, mean/std over seeds, deltas against the reference row."""
+"""The results table: values from test_metrics.json, mean/std over seeds, deltas against the reference row, their
+p-values (Welch over seeds, paired bootstrap over test files), and the budget / evaluator flags."""
 import csv
 import json
 import math
 from pathlib import Path
 
 import pytest
+import scipy.stats
+import torch
 
+from hipkit.ablation import stats
 from hipkit.ablation.plan import load_plan
 from hipkit.ablation.table import collect, markdown, write_results
+from hipkit.systems import file_states
+from hipkit.systems.file_states import FileStates
 
 PLAN = """
 name: demo
@@ -22,6 +28,10 @@ variants:
   - {name: broken, configs: [r.yaml]}
   - {name: later, configs: [r.yaml]}
 """
+FILES = ["2_scott_0_1_1", "2_scott_0_2_2", "4_lawrence_0_1_1", "4_lawrence_0_2_2", "6_carla_0_1_1", "6_carla_0_2_2",
+         "8_catherine_0_1_1", "8_catherine_0_2_2"]
+REF_FGD = [10.0, 14.0, 7.0, 12.0, 9.0, 15.0, 11.0, 8.0]  # per-file values: a spread far wider than the shifts below
+SHA = {"a": "a" * 64, "b": "b" * 64}
 
 
 @pytest.fixture
@@ -32,12 +42,45 @@ def plan(tmp_path):
 
 
 def finish(run_dir: Path, **metrics: float) -> Path:
-    run_dir.mkdir(parents=True)
+    run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "test_metrics.json").write_text(json.dumps({f"test/{k}": v for k, v in metrics.items()}))
     return run_dir
 
 
-def test_values_means_and_deltas(plan, tmp_path):
+def scored(run_dir: Path, fgd: list[float], files: list[str] = FILES) -> Path:
+    """A finished run whose per-file states give file i the FGD-like value fgd[i] with weight 100 + 10 i (a
+    SumRatio: Σ value · weight / Σ weight) and SRGR 0.5 everywhere; test_metrics.json holds their float32 values."""
+    def ratio(value: float, weight: float) -> dict:
+        return {"numerator": torch.tensor(value * weight, dtype=torch.float64),
+                "denominator": torch.tensor(weight, dtype=torch.float64)}
+
+    states = FileStates({"test/fgd": {"kind": "ratio"}, "test/srgr": {"kind": "ratio"}},
+                        {name: {"test/fgd": ratio(v, 100.0 + 10 * i), "test/srgr": ratio(0.5, 100.0)}
+                         for i, (name, v) in enumerate(zip(files, fgd))})
+    run_dir.mkdir(parents=True, exist_ok=True)
+    file_states.write(run_dir, states)
+    logged = {key: torch.tensor(value, dtype=torch.float32).item() for key, value in states.values().items()}
+    return finish(run_dir, **{key.removeprefix("test/"): value for key, value in logged.items()})
+
+
+def configure(run_dir: Path, max_epochs: int = 40, fgd_epochs: int = 15, sha: str | None = SHA["a"]) -> Path:
+    """The run's resolved config (budget) and, unless ``sha`` is None, its evaluator.json (lightning_cli's form)."""
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "ablation_config.yaml").write_text(
+        f"# lightning.pytorch==2.6.6\nseed_everything: 0\ntrainer:\n  max_epochs: {max_epochs}\n  max_steps: -1\n"
+        f"  max_time: null\n  log_every_n_steps: 5\nstages:\n  fgd: {{max_epochs: {fgd_epochs}}}\nmodel: {{}}\n")
+    if sha is not None:
+        (run_dir / "evaluator.json").write_text(json.dumps(
+            {"source": "stage", "stage": "fgd-0123456789abcdef", "key": "0123456789abcdef", "file": "weights.pt",
+             "file_sha256": "f" * 64, "weights_sha256": sha}))
+    return run_dir
+
+
+def header_index(lines: list[str]) -> int:
+    return next(i for i, line in enumerate(lines) if line.startswith("| Variant"))
+
+
+def test_values_means_deltas_and_welch(plan, tmp_path):
     runs = tmp_path / "runs"
     dirs = {"ref": [finish(runs / "ref" / f"seed{k}", fgd=100.0 + 2 * k, srgr=0.25) for k in range(2)],
             "face": [finish(runs / "face" / "seed0", fgd=90.0, srgr=0.3),
@@ -48,11 +91,16 @@ def test_values_means_and_deltas(plan, tmp_path):
     ref, face = rows["ref"].cells, rows["face"].cells
     assert ref["FGD"].values == [100.0, 102.0] and ref["FGD"].mean == 101.0
     assert math.isclose(ref["FGD"].std, math.sqrt(2.0))  # sample std of (100, 102)
-    assert ref["FGD"].delta is None and ref["FGD"].paper_delta is None
+    assert ref["FGD"].delta is None and ref["FGD"].paper_delta is None and ref["FGD"].test is None
     assert face["FGD"].mean == 93.0 and face["FGD"].delta == -8.0
     assert math.isclose(face["FGD"].paper_delta, 97.2 - 119.3)
+    assert face["FGD"].test.test == stats.WELCH
+    assert face["FGD"].test.p == pytest.approx(scipy.stats.ttest_ind([90, 96], [100, 102], equal_var=False).pvalue)
+    assert not face["FGD"].resolved  # p = 0.20
     assert math.isclose(face["SRGR"].delta, 0.0, abs_tol=1e-12) and face["SRGR"].paper_delta is None
+    assert face["SRGR"].test.p == pytest.approx(1.0)
     assert rows["later"].cells["FGD"].delta == 80.0 - 101.0 and rows["later"].cells["FGD"].std is None
+    assert rows["later"].cells["FGD"].test.p is None  # one seed of two finished
     statuses = [rows[n].status for n in ("ref", "face", "broken", "later")]
     assert statuses == ["ok", "ok", "failed (exit 3)", "partial 1/2"]
     assert rows["broken"].cells["FGD"].mean is None and rows["broken"].cells["FGD"].delta is None
@@ -60,11 +108,105 @@ def test_values_means_and_deltas(plan, tmp_path):
     text = markdown(plan, list(rows.values()))
     lines = text.splitlines()
     assert lines[0] == "## Demo table"
-    assert lines[4] == ("| Variant | F | FGD ↓ | FGD paper | Δ FGD | Δ FGD paper "
-                        "| SRGR ↑ | SRGR paper | Δ SRGR | Δ SRGR paper | Status |")
-    assert "| ref | × | 101 ± 1.4 | 119.3 |  |  | 0.25 ± 0 | 0.2 |  |  | ok |" in lines
-    assert "| face | ✓ | 93 ± 4.2 | 97.2 | −8 | −22.1 | 0.25 ± 0.071 |  | +0 |  | ok |" in lines
-    assert "| broken |  |  |  |  |  |  |  |  |  | failed (exit 3) |" in lines
+    assert lines[2].startswith("- Δ = value − value of `ref`; p = two-sided p-value of Δ: Welch's t-test over the seeds")
+    assert "- Budget of `ref`: unknown (no ablation_config.yaml)." in lines
+    assert "- Evaluator of `ref`: unknown (no evaluator.json)." in lines
+    start = header_index(lines)
+    assert lines[start] == ("| Variant | F | FGD ↓ | FGD paper | Δ FGD | p FGD | Δ FGD paper "
+                            "| SRGR ↑ | SRGR paper | Δ SRGR | p SRGR | Δ SRGR paper | Status |")
+    assert lines[start + 2] == "| ref | × | 101 ± 1.4 | 119.3 |  |  |  | 0.25 ± 0 | 0.2 |  |  |  | ok |"
+    assert lines[start + 3] == "| face | ✓ | 93 ± 4.2 | 97.2 | −8 | 0.2 | −22.1 | 0.25 ± 0.071 |  | +0 | 1 |  | ok |"
+    assert lines[start + 4] == "| broken |  |  |  |  |  |  |  |  |  |  |  | failed (exit 3) |"
+    assert ("- No p for `later` (FGD, SRGR): Welch's t-test needs 2 or more seeds on both sides, got 1 and 2."
+            in lines)
+
+
+def test_a_welch_resolved_delta_is_bold(plan, tmp_path):
+    runs = tmp_path / "runs"
+    dirs = {"ref": [finish(runs / "ref" / f"seed{k}", fgd=100.0 + k, srgr=0.25 + 0.01 * k) for k in range(3)],
+            "face": [finish(runs / "face" / f"seed{k}", fgd=90.0 + k, srgr=0.25 - 0.01 * k) for k in range(3)],
+            "broken": [], "later": []}
+    rows = collect(plan, dirs, failures={})
+    face = rows[1].cells
+    assert face["FGD"].test.p == pytest.approx(scipy.stats.ttest_ind([90, 91, 92], [100, 101, 102],
+                                                                     equal_var=False).pvalue)
+    assert face["FGD"].resolved and not face["SRGR"].resolved
+    assert "| face | ✓ | 91 ± 1 | 97.2 | **−10** | <0.001 | −22.1 |" in markdown(plan, rows)
+
+
+def test_one_run_per_row_gets_a_paired_bootstrap_over_test_files(plan, tmp_path):
+    runs = tmp_path / "runs"
+    shift = [0.05, -0.05, 0.02, -0.02, 0.0, 0.01, -0.01, 0.03]
+    dirs = {"ref": [scored(runs / "ref", REF_FGD)],
+            "face": [scored(runs / "face", [v - 0.5 + s for v, s in zip(REF_FGD, shift)])],  # every file lower
+            "broken": [scored(runs / "broken", REF_FGD)],  # the same as the reference
+            "later": [scored(runs / "later", REF_FGD, files=[f"{name}_b" for name in FILES])]}
+    rows = {row.variant: row for row in collect(plan, dirs, failures={})}
+    face, same = rows["face"].cells["FGD"], rows["broken"].cells["FGD"]
+    assert face.test.test == stats.BOOTSTRAP and face.test.resamples == stats.BOOTSTRAP_RESAMPLES
+    assert face.test.p == 0.0 and face.resolved and face.delta == pytest.approx(-0.496, abs=1e-3)
+    assert same.test.p == 1.0 and same.delta == 0.0 and not same.resolved
+    assert rows["face"].cells["SRGR"].test.p == 1.0  # SRGR 0.5 on every file of both runs
+    later = rows["later"].cells["FGD"].test
+    assert later.p is None and "were tested on different files (8 and 8, 0 in common)" in later.reason
+
+    text = markdown(plan, list(rows.values()))
+    assert "paired bootstrap over the test files (1000 resamples with replacement" in text
+    assert "| face | ✓ | 10.22 | 97.2 | **−0.496** | <0.001 | −22.1 |" in text
+    assert "| broken |  | 10.71 |  | +0 | 1 |  |" in text
+    assert "- No p for `later` (FGD, SRGR): " in text
+
+
+def test_the_bootstrap_needs_states_of_this_test(plan, tmp_path):
+    runs = tmp_path / "runs"
+    dirs = {"ref": [scored(runs / "ref", REF_FGD)], "face": [scored(runs / "face", REF_FGD)],
+            "broken": [finish(runs / "broken", fgd=9.0, srgr=0.5)], "later": []}
+    finish(runs / "face", fgd=11.0, srgr=0.5)  # a later test overwrote the metrics but not the states
+    rows = {row.variant: row for row in collect(plan, dirs, failures={})}
+    assert rows["face"].cells["FGD"].test.p is None
+    assert "gives test/fgd = 10.71" in rows["face"].cells["FGD"].test.reason
+    assert "test_metrics.json 11: not this test's" in rows["face"].cells["FGD"].test.reason
+    assert rows["face"].cells["SRGR"].test.p == 1.0  # SRGR still matches
+    assert rows["broken"].cells["FGD"].test.reason == f"no test_file_states.pt in {runs / 'broken'}"
+
+
+def test_budget_and_evaluator_are_stated_and_differences_flagged(plan, tmp_path):
+    runs = tmp_path / "runs"
+    dirs = {"ref": [configure(finish(runs / "ref" / f"seed{k}", fgd=100.0 + k, srgr=0.2)) for k in range(2)],
+            "face": [configure(finish(runs / "face" / f"seed{k}", fgd=100.0 + k, srgr=0.2), sha=SHA["b"])
+                     for k in range(2)],
+            "broken": [configure(finish(runs / "broken" / f"seed{k}", fgd=80.0 + k, srgr=0.2), max_epochs=20)
+                       for k in range(2)],
+            "later": [configure(finish(runs / "later" / f"seed{k}", fgd=100.0 + k, srgr=0.2), sha=None)
+                      for k in range(2)]}
+    rows = {row.variant: row for row in collect(plan, dirs, failures={})}
+    assert rows["ref"].budget == {"trainer": {"max_epochs": 40, "max_steps": -1, "max_time": None},
+                                  "stages": {"fgd": {"max_epochs": 15}}}
+    assert [rows[n].status for n in ("ref", "face", "broken", "later")] == [
+        "ok", "ok; evaluator differs", "ok; budget differs", "ok; evaluator differs"]  # later: evaluator unknown
+    broken = rows["broken"].cells["FGD"]
+    assert broken.test.resolved and not broken.resolved  # p < 0.05, but trained under another budget
+
+    text = markdown(plan, list(rows.values()))
+    assert ("- Budget of `ref`: trainer {max_epochs: 40, max_steps: -1, max_time: null}; "
+            "stages {fgd: {max_epochs: 15}}.") in text
+    assert "- Evaluator of `ref`: fgd sha256 aaaaaaaa (fgd-0123456789abcdef)." in text
+    assert ("- **Other budget**: `broken` trainer {max_epochs: 20, max_steps: -1, max_time: null}; "
+            "stages {fgd: {max_epochs: 15}}.") in text
+    assert ("- **Other evaluator**: `face` fgd sha256 bbbbbbbb (fgd-0123456789abcdef); "
+            "`later` unknown (no evaluator.json).") in text
+    assert "| broken |  | 80.5 ± 0.71 |  | −20 | 0.0012 |  |" in text  # not bold
+    assert "only rows with the budget and evaluator of `ref`" in text
+
+
+def test_a_stage_budget_difference_is_flagged_too(plan, tmp_path):
+    runs = tmp_path / "runs"
+    dirs = {"ref": [configure(finish(runs / "ref", fgd=1.0, srgr=0.2))],
+            "face": [configure(finish(runs / "face", fgd=1.0, srgr=0.2), fgd_epochs=5)],
+            "broken": [configure(runs / "broken", max_epochs=1)],  # not finished: nothing to compare
+            "later": []}
+    rows = {row.variant: row for row in collect(plan, dirs, failures={})}
+    assert rows["face"].status == "ok; budget differs" and rows["broken"].status == "not run"
 
 
 def test_written_files_round_trip(plan, tmp_path):
@@ -75,15 +217,24 @@ def test_written_files_round_trip(plan, tmp_path):
     text = write_results(plan, rows, runs, seeds=1)
     assert (runs / "results.md").read_text() == text
     assert sorted(p.name for p in runs.iterdir()) == ["face", "ref", "results.csv", "results.json", "results.md"]
+    reason = f"no test_file_states.pt in {runs / 'face'}"
     with (runs / "results.csv").open() as handle:
         table = list(csv.DictReader(handle))
     assert [r["variant"] for r in table] == ["ref", "face", "broken", "later"]
     assert table[1]["FGD"] == "90.5" and table[1]["FGD_delta"] == "-9.5" and table[1]["FGD_n"] == "1"
+    assert table[1]["FGD_values"] == "[90.5]" and table[1]["FGD_p"] == "" and table[1]["FGD_test"] == "bootstrap"
+    assert table[1]["FGD_p_reason"] == reason and table[1]["FGD_resolved"] == "False"
     assert table[0]["FGD_delta"] == "" and table[2]["status"] == "not run" and table[1]["F"] == "✓"
     saved = json.loads((runs / "results.json").read_text())
-    assert saved["reference"] == "ref" and saved["seeds"] == 1
-    assert saved["rows"][1]["metrics"]["FGD"] == {"values": [90.5], "mean": 90.5, "std": None, "paper": 97.2,
-                                                  "delta": -9.5, "paper_delta": pytest.approx(97.2 - 119.3)}
+    assert saved["reference"] == "ref" and saved["seeds"] == 1 and saved["alpha"] == 0.05
+    assert saved["bootstrap"] == {"resamples": stats.BOOTSTRAP_RESAMPLES, "seed": stats.BOOTSTRAP_SEED}
+    assert saved["rows"][1]["metrics"]["FGD"] == {
+        "values": [90.5], "mean": 90.5, "std": None, "n": 1, "paper": 97.2, "delta": -9.5,
+        "paper_delta": pytest.approx(97.2 - 119.3), "p": None, "test": "bootstrap", "p_reason": reason,
+        "resamples": None, "resolved": False}
+    assert saved["rows"][1]["budget"] is None and saved["rows"][1]["budget_differs"] is False
+    assert saved["rows"][1]["evaluators"] == [{"identity": None, "label": "unknown (no evaluator.json)"}]
+    assert saved["rows"][2]["evaluators"] == [None]
 
 
 def test_a_metric_the_run_did_not_log_is_reported_not_fatal(plan, tmp_path):
@@ -92,4 +243,5 @@ def test_a_metric_the_run_did_not_log_is_reported_not_fatal(plan, tmp_path):
     ref, face, *_ = collect(plan, dirs, failures={})
     assert ref.status == "missing test/srgr" and ref.cells["SRGR"].values == [] and ref.cells["FGD"].mean == 1.0
     assert face.status == "ok" and face.cells["FGD"].delta == 2.0 and face.cells["SRGR"].delta is None
-    assert "| ref | × | 1 | 119.3 |  |  |  | 0.2 |  |  | missing test/srgr |" in markdown(plan, [ref, face])
+    assert face.cells["SRGR"].test is None
+    assert "| ref | × | 1 | 119.3 |  |  |  |  | 0.2 |  |  |  | missing test/srgr |" in markdown(plan, [ref, face])
