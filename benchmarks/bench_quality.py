@@ -14,9 +14,10 @@ Prints, on the test split (whole files, BEAT's protocol):
   deterministic regression model (HIP is one: it does not sample) converges to under an L2 loss. The mean of N
   draws keeps 1/N of the speech-independent variance, so its FGD rises towards the true conditional mean's as N
   grows (it is an optimistic bound for small N);
-- BeatAlign of the generated motion vs the same motion shifted in time against its audio, and BeatAlign of the
-  real test motion and of the generated motion at every shift of ``--sweep`` (seconds; a metric that sees beat
-  alignment peaks at 0 for the real motion);
+- BeatAlign of the generated motion vs the same motion shifted in time against its audio, and, for the real test
+  motion and the generated motion at every shift of ``--sweep`` (seconds), BeatAlign and hipkit's own measure
+  SpeechMotionCorr / SpeechMotionLag (``hipkit.metrics.speech_motion``, not an official metric): a measure that
+  sees speech-motion alignment peaks at 0 for the real motion, and SpeechMotionLag follows the shift;
 - LAD of the face generator vs a constant mean face.
 """
 from __future__ import annotations
@@ -76,6 +77,24 @@ def shift_in_time(pose: torch.Tensor, frames: int) -> torch.Tensor:
     return pose
 
 
+SWEPT = ("BeatAlign", "SpeechMotionCorr", "SpeechMotionLag")
+
+
+def shift_sweep(dm, source, shifts: list[float], mode: str) -> dict[str, list[float]]:
+    """{name: one value per shift} for the ``SWEPT`` measures of the test split, with ``source(i, batch)``'s pose
+    (normalised, (1, T, 141)) shifted by each of ``shifts`` seconds (``shift_in_time``; > 0 = motion late)."""
+    values: dict[str, list[float]] = {name: [] for name in SWEPT}
+    for seconds in shifts:
+        evaluation = GestureEvaluation(dm.stats, dm.face_names, None, beat_align=True, mode=mode)
+        for i, batch in enumerate(dm.test_dataloader()):
+            pose = shift_in_time(source(i, batch)["pose"], round(seconds * dm.pose_fps))
+            evaluation.update({"pose": pose}, batch)
+        scores = evaluation.compute()
+        for name in SWEPT:
+            values[name].append(scores[name])
+    return values
+
+
 def score(system, dm, make_output, mode: str) -> dict[str, float]:
     evaluation = GestureEvaluation(dm.stats, dm.face_names, system.fgd, beat_align=True, mode=mode)
     for i, batch in enumerate(dm.test_dataloader()):
@@ -93,7 +112,7 @@ def main() -> None:
     parser.add_argument("--pairings", type=int, default=4, help="assignments of training takes to test audio")
     parser.add_argument("--sweep", type=lambda text: [float(v) for v in text.split(",")],
                         default=[-1.0, -0.5, -0.25, -0.13, 0.0, 0.13, 0.25, 0.5, 1.0],
-                        help="comma-separated time shifts (s) for the BeatAlign sweep")
+                        help="comma-separated time shifts (s) for the alignment sweep")
     args = parser.parse_args()
     loaded = load_system(args.run / "checkpoints" / "last.ckpt", args.run / "config.yaml")
     system, dm = loaded.system, build_datamodule(args.run / "config.yaml")
@@ -144,16 +163,18 @@ def main() -> None:
         f"generated, shifted {args.shift:g} s": score(system, dm, shifted(lambda i, b: outputs[i], args.shift), mode),
     }
     names = sorted({k for r in rows.values() for k in r})
-    print(f"{'':30s}" + "".join(f"{n:>11s}" for n in names))
+    widths = {n: max(11, len(n) + 2) for n in names}
+    print(f"{'':30s}" + "".join(f"{n:>{widths[n]}s}" for n in names))
     for label, values in rows.items():
-        print(f"{label:30s}" + "".join(f"{values[n]:11.4f}" if n in values else f"{'-':>11s}" for n in names))
+        print(f"{label:30s}" + "".join(f"{values[n]:{widths[n]}.4f}" if n in values else f"{'-':>{widths[n]}s}"
+                                       for n in names))
 
-    print(f"\nBeatAlign ({mode}) with the motion shifted against its audio by (s):")
-    print(f"{'':30s}" + "".join(f"{v:>8g}" for v in args.sweep))
+    print(f"\nWith the motion shifted against its audio by (s) (BeatAlign {mode}; SpeechMotion: hipkit's measure):")
+    print(f"{'':40s}" + "".join(f"{v:>8g}" for v in args.sweep))
     for label, source in (("real test motion", lambda i, batch: {"pose": batch["pose"]}),
                           (type(system).__name__, lambda i, batch: outputs[i])):
-        values = [score(system, dm, shifted(source, v), mode)["BeatAlign"] for v in args.sweep]
-        print(f"{label:30s}" + "".join(f"{v:8.4f}" for v in values))
+        for name, values in shift_sweep(dm, source, args.sweep, mode).items():
+            print(f"{label + ', ' + name:40s}" + "".join(f"{v:8.4f}" for v in values))
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@ official definition uses:
 | Diversity | BEAT v1 L1div of de-normalised degrees |
 | BeatAlign | de-normalised degrees + the waveform (normalised in ``official`` mode, as the official test); test only: it needs clips longer than its 10 s start |
 | LAD, FAD | blendshapes in file units (de-normalised), lip channels selected by name |
+| SpeechMotionCorr, SpeechMotionLag | hipkit's own measure, not an official metric: de-normalised degrees + the raw waveform; test only, with BeatAlign |
 """
 from __future__ import annotations
 
@@ -19,6 +20,7 @@ from torch import nn
 
 from hipkit.data.normalization import NormStats
 from hipkit.metrics import FAD, FGD, LAD, SRGR, BeatAlign, L1Diversity
+from hipkit.metrics.speech_motion import SpeechMotionCorrelation
 
 
 class GestureEvaluation(nn.Module):
@@ -34,6 +36,7 @@ class GestureEvaluation(nn.Module):
             metrics["FGD"] = FGD(fgd_encoder, mode=mode)
         if beat_align:
             metrics["BeatAlign"] = BeatAlign(mode=mode)
+            metrics["SpeechMotion"] = SpeechMotionCorrelation()
         self.metrics = nn.ModuleDict(metrics)
         self.updated: set[str] = set()
 
@@ -54,6 +57,7 @@ class GestureEvaluation(nn.Module):
             if self.mode == "official":
                 audio = (audio - self.stats.audio_mean) / self.stats.audio_std
             self._update("BeatAlign", pred_deg, audio)
+            self._update("SpeechMotion", pred_deg, batch["audio"].float())
         if "face" in out:
             face_pred = self.stats.denormalize_face(out["face"].float())
             face_real = self.stats.denormalize_face(batch["face"].float())
@@ -61,7 +65,13 @@ class GestureEvaluation(nn.Module):
             self._update("FAD", face_pred, face_real)
 
     def compute(self) -> dict[str, float]:
-        return {name: float(self.metrics[name].compute()) for name in self.metrics if name in self.updated}
+        values = {}
+        for name in self.metrics:
+            if name in self.updated:
+                value = self.metrics[name].compute()  # a tensor, or {name: tensor} for several values
+                values.update({k: float(v) for k, v in value.items()} if isinstance(value, dict)
+                              else {name: float(value)})
+        return values
 
     def reset(self) -> None:
         for metric in self.metrics.values():
