@@ -4,15 +4,28 @@
 - A run writes into ``runs/<run_name>/`` (``run_name`` defaults to the recipe file's stem).
 - ``fit`` first trains or reuses the system's stages (``System.stages()``), resumes from ``last.ckpt`` when
   the run folder has one, and tests the model at the end, printing the metrics.
+- Reproducible by default: Lightning's ``trainer.deterministic`` is True for the system and for every stage (a recipe
+  may set ``trainer.deterministic`` or ``stages.<name>.deterministic`` to ``false`` or ``"warn"``). Every random
+  generator is re-seeded with the run's ``seed_everything`` right before the system's ``fit`` and ``test``, so a
+  run's result does not depend on whether its stages were trained in this process or loaded from the cache.
+  On CPU every op of hipkit's systems has a deterministic implementation (torch's only CPU exception,
+  ``Tensor.put_(accumulate=False)``, is unused); a HIP and an FGD-autoencoder training step took as long with it as
+  without (within 2 %, 2 shared cores). On CUDA, by torch's list, ``F.interpolate(mode="linear")`` has no
+  deterministic backward: S2G's ``UNet1d`` then raises, so S2G on a GPU needs ``trainer.deterministic: warn``.
+- Stage seeds: ``stages.<name>.seed`` if the recipe gives one; else 0 for the FGD evaluator (``fgd``), so that every
+  run of a table is scored by one autoencoder whatever its ``seed_everything``; else ``--stage_seed`` if given; else
+  the run's seed. ``hipkit ablate --seeds K`` passes ``--stage_seed`` so that the K seeds share their stages.
 """
 from __future__ import annotations
 
 import json
 import time
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 import lightning as L
+from jsonargparse import ArgumentParser
 from lightning.pytorch.callbacks import Callback, ModelCheckpoint
 from lightning.pytorch.cli import LightningArgumentParser, LightningCLI
 
@@ -22,7 +35,8 @@ from hipkit.registry import load_plugins
 from hipkit.systems import file_states
 from hipkit.systems.base import System
 
-DEFAULT_STAGE_TRAINER = {"max_epochs": 10}
+DEFAULT_STAGE_TRAINER = {"max_epochs": 10, "deterministic": True}
+EVALUATOR_STAGE, EVALUATOR_SEED = "fgd", 0  # the FGD autoencoder's stage and its default seed
 
 
 def format_metrics(results: list[dict[str, float]]) -> str:
@@ -39,6 +53,13 @@ def _plain(config: Any) -> dict:
     return json.loads(json.dumps(config.as_dict() if hasattr(config, "as_dict") else config, default=str))
 
 
+def _instantiate(cls: type, config: dict) -> L.LightningModule:
+    """A new ``cls`` from its parsed config (``class_path`` and ``init_args``), as the CLI built the system's."""
+    parser = ArgumentParser(exit_on_error=False)
+    parser.add_argument("--component", type=cls)
+    return parser.instantiate_classes(parser.parse_object({"component": config})).component
+
+
 class HipkitCLI(LightningCLI):
     def __init__(self, args: Any = None, run: bool = True, **kwargs: Any) -> None:
         load_plugins()
@@ -49,6 +70,7 @@ class HipkitCLI(LightningCLI):
             subclass_mode_data=True,
             save_config_kwargs={"overwrite": True},
             seed_everything_default=0,
+            trainer_defaults={"deterministic": True, **kwargs.pop("trainer_defaults", {})},
             args=args,
             run=run,
             **kwargs,
@@ -58,7 +80,10 @@ class HipkitCLI(LightningCLI):
         parser.add_argument("--run_name", type=str | None, default=None,
                             help="Folder under runs/ for this run (default: the recipe file's name).")
         parser.add_argument("--stages", type=dict[str, dict[str, Any]], default={},
-                            help="Trainer settings per pre-trained stage, e.g. {pd: {max_epochs: 20}}.")
+                            help="Trainer settings per pre-trained stage, e.g. {pd: {max_epochs: 20}}; 'seed' is "
+                                 "the stage's seed (default: 0 for fgd, else --stage_seed or seed_everything).")
+        parser.add_argument("--stage_seed", type=int | None, default=None,
+                            help="Seed of the stages other than fgd that set none (default: seed_everything).")
 
     # -- configuration helpers -------------------------------------------------------------------------
     def _section(self):
@@ -85,6 +110,26 @@ class HipkitCLI(LightningCLI):
             callbacks = [*callbacks, runs.run_checkpoint(name)]
         return super()._instantiate_trainer(config, callbacks)
 
+    def _seed_run(self) -> None:
+        """Re-seed every random generator with the run's seed (unless ``seed_everything`` is false)."""
+        seed = self._section().get("seed_everything")
+        if seed is not None and seed is not False:
+            L.seed_everything(seed, workers=True, verbose=False)
+
+    def _stage_seed(self, name: str, settings: dict) -> int | None:
+        """``stages.<name>.seed``; else EVALUATOR_SEED for the FGD stage; else ``--stage_seed``; else the run's."""
+        if "seed" in settings:
+            seed = settings["seed"]
+            if isinstance(seed, bool) or not isinstance(seed, int):
+                raise ValueError(f"stages.{name}.seed must be an integer, got {seed!r}")
+            return seed
+        if name == EVALUATOR_STAGE:
+            return EVALUATOR_SEED
+        section = self._section()
+        seed = section.get("stage_seed")
+        seed = section.get("seed_everything") if seed is None else seed
+        return None if seed is False else seed
+
     # -- subcommands -----------------------------------------------------------------------------------
     def prepare_stages(self) -> None:
         """Train or load every stage of the system, then freeze them."""
@@ -101,9 +146,13 @@ class HipkitCLI(LightningCLI):
                 print(f"[stage {name}] weights from {self.model.stage_checkpoints[name]}", flush=True)
                 continue
             component_config = _plain(section["model"]["init_args"][name])
-            trainer_kwargs = {**DEFAULT_STAGE_TRAINER, **stage_settings.get(name, {})}
-            key = stages.stage_key(component_config, data_config, trainer_kwargs, section.get("seed_everything"))
-            stages.ensure_stage(name, component, self.datamodule, key, trainer_kwargs)
+            settings = dict(stage_settings.get(name, {}))
+            seed = self._stage_seed(name, settings)
+            settings.pop("seed", None)  # the stage's, not a Trainer argument
+            trainer_kwargs = {**DEFAULT_STAGE_TRAINER, **settings}
+            key = stages.stage_key(component_config, data_config, trainer_kwargs, seed)
+            stages.ensure_stage(name, component, partial(_instantiate, type(component), component_config),
+                                self.datamodule, key, trainer_kwargs, seed)
         self.model.freeze_stages()
 
     def fit(self, model: L.LightningModule, datamodule: L.LightningDataModule | None = None,
@@ -114,9 +163,11 @@ class HipkitCLI(LightningCLI):
             ckpt_path = str(last)
         print(f"[fit] {type(model).__name__} -> {runs.run_dir(self.run_name)}", flush=True)
         start = time.perf_counter()
+        self._seed_run()
         self.trainer.fit(model, datamodule=datamodule, ckpt_path=ckpt_path, **kwargs)
         print(f"[fit] {type(model).__name__} done in {time.perf_counter() - start:.1f} s", flush=True)
         if type(model).test_step is not L.LightningModule.test_step:
+            self._seed_run()
             self._report(self.trainer.test(model, datamodule=datamodule, verbose=False))
 
     def test(self, model: L.LightningModule, datamodule: L.LightningDataModule | None = None,
@@ -124,6 +175,7 @@ class HipkitCLI(LightningCLI):
         """Test (stages first unless a checkpoint holding them is given) and print the metrics table."""
         if ckpt_path is None:
             self.prepare_stages()
+        self._seed_run()
         self._report(self.trainer.test(model, datamodule=datamodule, ckpt_path=ckpt_path, verbose=False, **kwargs))
 
     def _report(self, results: list[dict[str, float]]) -> None:

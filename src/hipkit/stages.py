@@ -4,12 +4,19 @@ autoencoder) are trained once per (component config, data config, stage trainer 
 A stage lives in ``<cache>/<name>-<key>/``: ``last.ckpt`` while it trains (so a killed stage resumes),
 ``weights.pt`` (a plain state dict, loaded with ``weights_only=True``) and ``stage.json`` once it is finished.
 ``weights.pt`` is written atomically before ``stage.json``, so a stage is either complete or resumable.
+
+A stage's weights are a function of its key alone: it trains a fresh component, built right after every random
+generator was seeded with the stage's seed, so neither the rest of the system (built before it, in an order that
+depends on the system's config) nor what the process trained before changes it. A stage's Trainer leaves torch's
+process-wide determinism flags as it found them.
 """
 from __future__ import annotations
 
 import hashlib
 import json
 import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import lightning as L
@@ -22,10 +29,11 @@ from hipkit.runs import resumable_checkpoint, runs_root
 # DataModule settings that do not change what a stage learns.
 _DATA_KEYS_IGNORED = {"num_workers"}
 # Raised when hipkit changes what a stage learns from under an unchanged config (2: standardised audio features;
-# 3: word embeddings start from the DataModule's word_vectors; 4: embedded corpus generator version 2), so that
-# stages cached by an earlier hipkit are retrained rather than reused. (An explicit ``word_vectors`` file is part of
-# the data config; the embedded corpus' own file is implied by its root, size and seed.)
-STAGE_FORMAT = 4
+# 3: word embeddings start from the DataModule's word_vectors; 4: embedded corpus generator version 2; 5: a stage
+# trains a fresh component built under its own seed, deterministic by default), so that stages cached by an earlier
+# hipkit are retrained rather than reused. (An explicit ``word_vectors`` file is part of the data config; the
+# embedded corpus' own file is implied by its root, size and seed.)
+STAGE_FORMAT = 5
 
 
 def stage_key(component: dict, data: dict, trainer: dict, seed: int | None) -> str:
@@ -37,11 +45,26 @@ def stage_key(component: dict, data: dict, trainer: dict, seed: int | None) -> s
     return hashlib.sha256(payload.encode()).hexdigest()[:16]
 
 
-def ensure_stage(name: str, component: L.LightningModule, datamodule: L.LightningDataModule, key: str,
-                 trainer_kwargs: dict, cache: Path | None = None) -> Path:
+@contextmanager
+def _torch_flags_kept() -> Iterator[None]:
+    """Restore the process-wide flags that a Trainer's ``deterministic``/``benchmark`` settings change."""
+    deterministic, benchmark = torch.are_deterministic_algorithms_enabled(), torch.backends.cudnn.benchmark
+    warn_only = torch.is_deterministic_algorithms_warn_only_enabled()
+    try:
+        yield
+    finally:
+        torch.use_deterministic_algorithms(deterministic, warn_only=warn_only)
+        torch.backends.cudnn.benchmark = benchmark
+
+
+def ensure_stage(name: str, component: L.LightningModule, build: Callable[[], L.LightningModule],
+                 datamodule: L.LightningDataModule, key: str, trainer_kwargs: dict, seed: int | None,
+                 cache: Path | None = None) -> Path:
     """Load the finished stage ``name`` into ``component``, training it first if the cache lacks it.
 
-    The cache defaults to ``<runs>/.stages``, shared by every run and ablation variant.
+    Training seeds every random generator with ``seed`` (None: left as it is), trains ``build()`` (a new, untrained
+    component of ``component``'s config) and copies its weights into ``component``. The cache defaults to
+    ``<runs>/.stages``, shared by every run and ablation variant.
     """
     folder = (cache or runs_root() / ".stages") / f"{name}-{key}"
     weights = folder / "weights.pt"
@@ -50,21 +73,26 @@ def ensure_stage(name: str, component: L.LightningModule, datamodule: L.Lightnin
         print(f"[stage {name}] reused {folder}", flush=True)
         return folder
     folder.mkdir(parents=True, exist_ok=True)
-    component.requires_grad_(True).train()  # a system holds its stages frozen in eval mode; training needs both
     resume = folder / "last.ckpt"
     print(f"[stage {name}] training -> {folder}" + (" (resuming)" if resume.is_file() else ""), flush=True)
     start = time.perf_counter()
-    trainer = L.Trainer(
-        **{"logger": AppendingCSVLogger(save_dir=str(folder), name="", version=""), "enable_model_summary": False,
-           **trainer_kwargs},
-        default_root_dir=str(folder),
-        callbacks=[resumable_checkpoint(folder)],
-    )
-    trainer.fit(component, datamodule=datamodule, ckpt_path=str(resume) if resume.is_file() else None)
+    if seed is not None:
+        L.seed_everything(seed, workers=True, verbose=False)
+    learner = build()
+    with _torch_flags_kept():
+        trainer = L.Trainer(
+            **{"logger": AppendingCSVLogger(save_dir=str(folder), name="", version=""), "enable_model_summary": False,
+               **trainer_kwargs},
+            default_root_dir=str(folder),
+            callbacks=[resumable_checkpoint(folder)],
+        )
+        trainer.fit(learner, datamodule=datamodule, ckpt_path=str(resume) if resume.is_file() else None)
+    component.load_state_dict(learner.state_dict())
     if trainer.is_global_zero:
         with atomic_path(weights) as temp:
-            torch.save(component.state_dict(), temp)
+            torch.save(learner.state_dict(), temp)
         seconds = time.perf_counter() - start
-        atomic_write_text(folder / "stage.json", json.dumps({"name": name, "key": key, "seconds": seconds}))
+        atomic_write_text(folder / "stage.json", json.dumps({"name": name, "key": key, "seed": seed,
+                                                            "seconds": seconds}))
         print(f"[stage {name}] done in {seconds:.1f} s", flush=True)
     return folder
