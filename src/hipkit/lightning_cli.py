@@ -15,9 +15,23 @@
 - Stage seeds: ``stages.<name>.seed`` if the recipe gives one; else 0 for the FGD evaluator (``fgd``), so that every
   run of a table is scored by one autoencoder whatever its ``seed_everything``; else ``--stage_seed`` if given; else
   the run's seed. ``hipkit ablate --seeds K`` passes ``--stage_seed`` so that the K seeds share their stages.
+
+``runs/<run>/evaluator.json`` (written by ``fit`` and ``test`` of a system with an FGD autoencoder, before
+``test_metrics.json``) says which FGD autoencoder scored the run::
+
+    {"source": "stage",          # "stage" (runs/.stages), "official" (FGDAutoencoder(official_weights=...)) or
+                                 # "checkpoint" (hipkit test --ckpt_path: the weights the checkpoint holds)
+     "stage": "fgd-<key>",       # the stage folder's name (null unless source is "stage")
+     "key": "<key>",             # its 16-hex-digit key (null unless source is "stage")
+     "file": "<path>",           # the stage's weights.pt, the official weights file or the checkpoint
+     "file_sha256": "<hex>",     # SHA-256 of that file's bytes
+     "weights_sha256": "<hex>"}  # SHA-256 of the autoencoder's state dict as it scored (see ``weights_sha256``)
+
+Runs scored by the same autoencoder have the same ``weights_sha256``, whatever their source.
 """
 from __future__ import annotations
 
+import hashlib
 import json
 import time
 from functools import partial
@@ -25,6 +39,7 @@ from pathlib import Path
 from typing import Any
 
 import lightning as L
+import torch
 from jsonargparse import ArgumentParser
 from lightning.pytorch.callbacks import Callback, ModelCheckpoint
 from lightning.pytorch.cli import LightningArgumentParser, LightningCLI
@@ -37,6 +52,7 @@ from hipkit.systems.base import System
 
 DEFAULT_STAGE_TRAINER = {"max_epochs": 10, "deterministic": True}
 EVALUATOR_STAGE, EVALUATOR_SEED = "fgd", 0  # the FGD autoencoder's stage and its default seed
+EVALUATOR_FILE = "evaluator.json"
 
 
 def format_metrics(results: list[dict[str, float]]) -> str:
@@ -60,8 +76,28 @@ def _instantiate(cls: type, config: dict) -> L.LightningModule:
     return parser.instantiate_classes(parser.parse_object({"component": config})).component
 
 
+def file_sha256(path: Path) -> str:
+    """SHA-256 of a file's bytes."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as file:
+        while chunk := file.read(1 << 20):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+def weights_sha256(module: torch.nn.Module) -> str:
+    """SHA-256 over a module's state dict (parameters and buffers): names in order, dtypes, shapes and bytes."""
+    digest = hashlib.sha256()
+    for name, tensor in sorted(module.state_dict().items()):
+        tensor = tensor.detach().cpu().contiguous().reshape(-1)
+        digest.update(f"{name} {tensor.dtype} {tuple(tensor.shape)}\n".encode())
+        digest.update(tensor.view(torch.uint8).numpy().tobytes())
+    return digest.hexdigest()
+
+
 class HipkitCLI(LightningCLI):
     def __init__(self, args: Any = None, run: bool = True, **kwargs: Any) -> None:
+        self._evaluator_source: dict | None = None  # evaluator.json's source, stage, key and file (set by the run)
         load_plugins()
         super().__init__(
             model_class=L.LightningModule,
@@ -132,7 +168,7 @@ class HipkitCLI(LightningCLI):
 
     # -- subcommands -----------------------------------------------------------------------------------
     def prepare_stages(self) -> None:
-        """Train or load every stage of the system, then freeze them."""
+        """Train or load every stage of the system, then freeze them; note where the FGD evaluator came from."""
         if not isinstance(self.model, System):
             return
         section = self._section()
@@ -144,6 +180,9 @@ class HipkitCLI(LightningCLI):
         for name, component in self.model.stages().items():
             if name in self.model.stage_checkpoints:
                 print(f"[stage {name}] weights from {self.model.stage_checkpoints[name]}", flush=True)
+                if name == EVALUATOR_STAGE:
+                    self._evaluator_source = {"source": "official", "stage": None, "key": None,
+                                              "file": self.model.stage_checkpoints[name]}
                 continue
             component_config = _plain(section["model"]["init_args"][name])
             settings = dict(stage_settings.get(name, {}))
@@ -151,8 +190,11 @@ class HipkitCLI(LightningCLI):
             settings.pop("seed", None)  # the stage's, not a Trainer argument
             trainer_kwargs = {**DEFAULT_STAGE_TRAINER, **settings}
             key = stages.stage_key(component_config, data_config, trainer_kwargs, seed)
-            stages.ensure_stage(name, component, partial(_instantiate, type(component), component_config),
-                                self.datamodule, key, trainer_kwargs, seed)
+            folder = stages.ensure_stage(name, component, partial(_instantiate, type(component), component_config),
+                                         self.datamodule, key, trainer_kwargs, seed)
+            if name == EVALUATOR_STAGE:
+                self._evaluator_source = {"source": "stage", "stage": folder.name, "key": key,
+                                          "file": folder / "weights.pt"}
         self.model.freeze_stages()
 
     def fit(self, model: L.LightningModule, datamodule: L.LightningDataModule | None = None,
@@ -175,17 +217,30 @@ class HipkitCLI(LightningCLI):
         """Test (stages first unless a checkpoint holding them is given) and print the metrics table."""
         if ckpt_path is None:
             self.prepare_stages()
+        else:
+            self._evaluator_source = {"source": "checkpoint", "stage": None, "key": None, "file": Path(ckpt_path)}
         self._seed_run()
         self._report(self.trainer.test(model, datamodule=datamodule, ckpt_path=ckpt_path, verbose=False, **kwargs))
 
+    def _evaluator(self) -> dict | None:
+        """The ``evaluator.json`` record of the FGD autoencoder that scored the run (None: the system has none)."""
+        fgd = self.model.stages().get(EVALUATOR_STAGE) if isinstance(self.model, System) else None
+        if fgd is None or self._evaluator_source is None:
+            return None
+        source = self._evaluator_source
+        return {**source, "file": str(source["file"]), "file_sha256": file_sha256(source["file"]),
+                "weights_sha256": weights_sha256(fgd)}
+
     def _report(self, results: list[dict[str, float]]) -> None:
-        """Print the test metrics; keep ``test_file_states.pt`` (the system's per-file metric states,
-        ``hipkit.systems.file_states``; an older one is removed when the test kept none) and then
-        ``runs/<name>/test_metrics.json`` (rank 0)."""
+        """Print the test metrics; keep ``runs/<name>/evaluator.json``, ``test_file_states.pt`` (the system's per-file
+        metric states, ``hipkit.systems.file_states``; an older one is removed when the test kept none) and then
+        ``test_metrics.json`` (rank 0)."""
         if not self.trainer.is_global_zero:
             return
         print(format_metrics(results), flush=True)
-        file_states.write(runs.run_dir(self.run_name), getattr(self.model, "test_file_states", None))
+        folder = runs.run_dir(self.run_name)
+        if (evaluator := self._evaluator()) is not None:
+            atomic_write_text(folder / EVALUATOR_FILE, json.dumps(evaluator, indent=2))
+        file_states.write(folder, getattr(self.model, "test_file_states", None))
         metrics = {k: float(v) for result in results for k, v in result.items()}
-        atomic_write_text(runs.run_dir(self.run_name) / "test_metrics.json",
-                          json.dumps(metrics, indent=2, sort_keys=True))
+        atomic_write_text(folder / "test_metrics.json", json.dumps(metrics, indent=2, sort_keys=True))
