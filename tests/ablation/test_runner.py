@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from hipkit.ablation.plan import PlanError, load_plan
-from hipkit.ablation.runner import CONFIG_FILE, ablate, child_env, fit_command, run_names, stale_runs
+from hipkit.ablation.runner import CONFIG_FILE, ablate, child_env, fit_command, recipe_seed, run_names, stale_runs
 
 TESTS = Path(__file__).resolve().parents[1]
 TOY = TESTS / "ablation" / "toy.yaml"
@@ -46,9 +46,13 @@ def test_commands_runs_and_wandb_environment(tmp_path):
     variant = plan.variant("more")
     assert run_names(plan, variant, 1) == [("toy/more", None)]
     assert run_names(plan, variant, 3) == [("toy/more/seed0", 0), ("toy/more/seed1", 1), ("toy/more/seed2", 2)]
-    command = fit_command(plan, variant, "toy/more/seed1", 1)
-    assert command[1:4] == ["-m", "hipkit", "fit"] and command[-4:] == ["--run_name", "toy/more/seed1",
-                                                                       "--seed_everything", "1"]
+    command = fit_command(plan, variant, "toy/more/seed1", 1, stage_seed=7)  # the seeds share the recipe's stages
+    assert command[1:4] == ["-m", "hipkit", "fit"] and command[-6:] == ["--run_name", "toy/more/seed1",
+                                                                       "--seed_everything", "1", "--stage_seed", "7"]
+    assert fit_command(plan, variant, "toy/more", None, stage_seed=7)[-2:] == ["--run_name", "toy/more"]
+    assert fit_command(plan, variant, "toy/more/seed1", 1, stage_seed=None)[-2:] == ["--seed_everything", "1"]
+    assert [recipe_seed(f"# lightning==2.6\nseed_everything: {seed}\n") for seed in (3, "true")] == [3, None]
+    assert recipe_seed("trainer: {}\n") == 0  # hipkit's default
     env = child_env(plan, variant, tmp_path / "runs")
     assert (env["WANDB_RUN_GROUP"], env["WANDB_JOB_TYPE"], env["WANDB_TAGS"]) == ("toy", "ablation", "toy,more")
     assert env["HIPKIT_RUNS"] == str((tmp_path / "runs").resolve())
@@ -139,3 +143,27 @@ def test_seeds_give_mean_and_std(tmp_path, toy_env):
     assert score["values"] == [3.5, 4.5] and score["mean"] == 4.0 and math.isclose(score["std"], math.sqrt(0.5))
     assert rows["base"]["status"] == "not run"
     assert "| more | 4 ± 0.71 | 7.5 |" in (runs / "toy" / "results.md").read_text()
+
+
+@pytest.mark.slow
+def test_seeds_vary_the_system_and_share_the_recipes_stages(tmp_path, toy_env):
+    stage = "{class_path: toy_system.ToyStage, init_args: {width: 4}}"
+    (tmp_path / "staged.yaml").write_text(f"""
+seed_everything: 5
+trainer: {{max_epochs: 2, enable_progress_bar: false, enable_model_summary: false}}
+model: {{class_path: seeded_toy.SeededToySystem, init_args: {{extra: null, fgd: {stage}, encoder: {stage}}}}}
+data: {{class_path: seeded_toy.ShuffledToyData, init_args: {{width: 4}}}}
+stages: {{fgd: {{max_epochs: 2, enable_progress_bar: false}}, encoder: {{max_epochs: 2, enable_progress_bar: false}}}}
+""")
+    plan = tmp_path / "staged_plan.yaml"
+    plan.write_text("base: staged.yaml\nmetrics: [{name: MSE, key: test/mse}]\nvariants: [{name: full}]\n")
+    runs = tmp_path / "runs"
+    ablate(plan, seeds=2, runs=runs)
+    stages = sorted((p.name.split("-")[0], json.loads((p / "stage.json").read_text())["seed"])
+                    for p in (runs / ".stages").iterdir())
+    assert stages == [("encoder", 5), ("fgd", 0)]  # one of each for both seeds: the recipe's seed, the evaluator's
+    logs = [(runs / "staged_plan" / "full" / f"seed{k}" / "log.txt").read_text() for k in (0, 1)]
+    assert all(f"--seed_everything {k} --stage_seed 5" in log for k, log in enumerate(logs))
+    mse = [json.loads((runs / "staged_plan" / "full" / f"seed{k}" / "test_metrics.json").read_text())["test/mse"]
+           for k in (0, 1)]
+    assert mse[0] != mse[1]  # the system itself varies with the seed

@@ -4,7 +4,9 @@ write and print the results table.
 - Every selected variant is first checked by a dry parse (``hipkit.ablation.dry_parse``); if any fails, all
   failures are reported with jsonargparse's message and nothing runs.
 - Runs go to ``<runs>/<plan>/<variant>/`` (``.../<variant>/seed<k>/`` with ``--seeds K > 1``, each run given
-  ``--seed_everything k``; with one seed the recipe's own seed is kept). The child's output goes to ``log.txt`` there.
+  ``--seed_everything k`` and ``--stage_seed <the variant's own seed_everything>``, so that the seeds vary the system
+  while its pre-trained stages stay the recipe's, shared by every seed; with one seed the recipe's own seed is kept).
+  The child's output goes to ``log.txt`` there.
 - Resumable: a run with ``test_metrics.json`` is skipped; an interrupted one resumes from its ``last.ckpt`` (done by
   ``hipkit fit``); a failed one is reported (exit code, tail of its log) and the others still run.
 - Each run folder keeps the variant's resolved config as checked (``ablation_config.yaml``); if the plan or a recipe
@@ -24,6 +26,8 @@ import tempfile
 import time
 from pathlib import Path
 
+import yaml
+
 from hipkit.ablation.plan import Plan, PlanError, Variant, load_plan
 from hipkit.ablation.table import METRICS_FILE, Row, collect, flat_rows, write_results
 from hipkit.atomic import atomic_write_text
@@ -41,8 +45,17 @@ def run_names(plan: Plan, variant: Variant, seeds: int) -> list[tuple[str, int |
     return [(f"{plan.name}/{variant.name}/seed{seed}", seed) for seed in range(seeds)]
 
 
-def fit_command(plan: Plan, variant: Variant, run_name: str, seed: int | None) -> list[str]:
+def recipe_seed(config: str) -> int | None:
+    """The ``seed_everything`` of a variant's printed config (None when it is true or false, not a number)."""
+    seed = yaml.safe_load(config).get("seed_everything", 0)
+    return None if isinstance(seed, bool) else seed
+
+
+def fit_command(plan: Plan, variant: Variant, run_name: str, seed: int | None, stage_seed: int | None) -> list[str]:
+    """``hipkit fit`` of one run; a seeded run also gets ``--stage_seed stage_seed`` (unless None)."""
     seed_args = [] if seed is None else ["--seed_everything", str(seed)]
+    if seed is not None and stage_seed is not None:
+        seed_args += ["--stage_seed", str(stage_seed)]
     return [sys.executable, "-m", "hipkit", "fit", *plan.fit_args(variant), "--run_name", run_name, *seed_args]
 
 
@@ -175,7 +188,8 @@ def ablate(plan: Path, dry_run: bool = False, only: list[str] | None = None, see
         print(f"{step}: running (log: {run_dir / LOG_FILE})", flush=True)
         atomic_write_text(run_dir / CONFIG_FILE, configs[variant.name])
         start = time.perf_counter()
-        code = run_variant(fit_command(plan, variant, name, seed), child_env(plan, variant, root), run_dir)
+        command = fit_command(plan, variant, name, seed, recipe_seed(configs[variant.name]))
+        code = run_variant(command, child_env(plan, variant, root), run_dir)
         if code == 0 and (run_dir / METRICS_FILE).is_file():
             print(f"{step}: done in {time.perf_counter() - start:.0f} s", flush=True)
             continue
