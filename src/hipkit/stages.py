@@ -30,8 +30,9 @@ from hipkit.runs import resumable_checkpoint, runs_root
 _DATA_KEYS_IGNORED = {"num_workers"}
 # Raised when hipkit changes what a stage learns from under an unchanged config (2: standardised audio features;
 # 3: word embeddings start from the DataModule's word_vectors; 4: embedded corpus generator version 2; 5: a stage
-# trains a fresh component built under its own seed, deterministic by default), so that stages cached by an earlier
-# hipkit are retrained rather than reused. (An explicit ``word_vectors`` file is part of the data config; the
+# trains a fresh component built under its own seed, deterministic by default; it also retires the stages trained on
+# a generator-version-2 corpus, which version 3 regenerates in place), so that stages cached by an earlier hipkit are
+# retrained rather than reused. (An explicit ``word_vectors`` file is part of the data config; the
 # embedded corpus' own file is implied by its root, size and seed.)
 STAGE_FORMAT = 5
 
