@@ -245,3 +245,51 @@ def test_a_metric_the_run_did_not_log_is_reported_not_fatal(plan, tmp_path):
     assert face.status == "ok" and face.cells["FGD"].delta == 2.0 and face.cells["SRGR"].delta is None
     assert face.cells["SRGR"].test is None
     assert "| ref | × | 1 | 119.3 |  |  |  |  | 0.2 |  |  |  | missing test/srgr |" in markdown(plan, [ref, face])
+
+
+def test_resampled_values_are_cached_per_run_until_its_states_change(plan, tmp_path, monkeypatch):
+    runs = tmp_path / "runs"
+    dirs = {"ref": [scored(runs / "ref", REF_FGD)], "face": [scored(runs / "face", [v - 1 for v in REF_FGD])],
+            "broken": [], "later": []}
+    first = collect(plan, dirs, failures={})[1].cells["FGD"].test
+    cache = torch.load(runs / "face" / "test_bootstrap.pt", weights_only=True)
+    assert cache["meta"]["resamples"] == stats.BOOTSTRAP_RESAMPLES and cache["meta"]["seed"] == stats.BOOTSTRAP_SEED
+    assert set(cache["values"]) == {"test/fgd", "test/srgr"} and cache["values"]["test/fgd"].shape == (1000,)
+
+    def fail(*args):
+        raise AssertionError("recomputed")
+
+    monkeypatch.setattr(stats, "bootstrap_values", fail)
+    assert collect(plan, dirs, failures={})[1].cells["FGD"].test == first  # both runs from their caches
+    scored(runs / "face", [v - 2 for v in REF_FGD])  # tested again: other states
+    with pytest.raises(AssertionError, match="recomputed"):
+        collect(plan, dirs, failures={})
+
+
+def fgd_run(run_dir: Path, shift: float) -> Path:
+    """A finished run with FGD states of 4 features: per file, 20 real windows and 20 generated ones moved by
+    ``shift`` in every feature."""
+    generator = torch.Generator().manual_seed(0)
+    files = {}
+    for name in FILES:
+        real = torch.randn(20, 4, generator=generator, dtype=torch.float64)
+        fake = real + shift + 0.3 * torch.randn(20, 4, generator=generator, dtype=torch.float64)
+        files[name] = {"test/fgd": {f"{side}_{state}": value for side, feats in (("real", real), ("fake", fake))
+                                    for state, value in (("sum", feats.sum(0)), ("outer", feats.T @ feats),
+                                                         ("n", torch.tensor(20.0, dtype=torch.float64)))}}
+    states = FileStates({"test/fgd": {"kind": "fgd", "mode": "official"}}, files)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    file_states.write(run_dir, states)
+    return finish(run_dir, fgd=torch.tensor(states.values()["test/fgd"], dtype=torch.float32).item(), srgr=0.5)
+
+
+def test_fgd_is_recomputed_from_resampled_feature_sums(plan, tmp_path):
+    runs = tmp_path / "runs"
+    dirs = {"ref": [fgd_run(runs / "ref", 0.0)], "face": [fgd_run(runs / "face", 0.5)],
+            "broken": [fgd_run(runs / "broken", 0.0)], "later": []}
+    rows = {row.variant: row for row in collect(plan, dirs, failures={})}
+    face, same = rows["face"].cells["FGD"], rows["broken"].cells["FGD"]
+    assert face.delta == pytest.approx(4 * 0.5 ** 2, rel=0.3)  # the mean shift's ‖Δμ‖² dominates
+    assert face.test.p < 0.01 and face.resolved
+    assert same.test.p == 1.0 and not same.resolved
+    assert rows["face"].cells["SRGR"].test.reason.startswith("no per-file states of test/srgr")

@@ -6,7 +6,7 @@ With several seeds the value is the mean, shown with the sample standard deviati
 Deltas are ``value - value of the reference row`` for ours and for the paper's numbers (the paper's "Δ" column).
 Our delta gets a two-sided p-value (``hipkit.ablation.stats``): Welch's t-test over the seeds when the rows have
 several, else a paired bootstrap over the test files from each run's ``test_file_states.pt``
-(``hipkit.systems.file_states``). A delta is *resolved* when p < 0.05 and the row was trained under the reference
+(``hipkit.ablation.bootstrap``). A delta is *resolved* when p < 0.05 and the row was trained under the reference
 row's budget and scored by its evaluator (``hipkit.ablation.provenance``): the caption states both, and a row that
 differs says so in its Status.
 """
@@ -14,23 +14,17 @@ from __future__ import annotations
 
 import csv
 import json
-import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-
 from hipkit.ablation import stats
+from hipkit.ablation.bootstrap import PairedFiles
 from hipkit.ablation.plan import Plan
 from hipkit.ablation.provenance import Evaluator, budget_text, read_budget, read_evaluator
 from hipkit.ablation.stats import BOOTSTRAP, WELCH, PValue
 from hipkit.atomic import atomic_path, atomic_write_text
-from hipkit.systems.file_states import FILE_NAME as STATES_FILE
-from hipkit.systems.file_states import FileStates
 
 METRICS_FILE = "test_metrics.json"
-REPRODUCE_TOLERANCE = 1e-6  # relative: test_metrics.json holds float32 roundings of the float64 values
 
 
 @dataclass
@@ -78,68 +72,6 @@ def read_metrics(run_dir: Path) -> dict[str, float] | None:
     if not isinstance(metrics, dict):
         raise ValueError(f"{path}: expected a JSON object {{metric: value}}, got {type(metrics).__name__}")
     return metrics
-
-
-class PairedFiles:
-    """Paired bootstraps over test files of one-run rows against the reference run (``stats`` module docstring).
-
-    Each run's ``test_file_states.pt`` is loaded once and must reproduce its ``test_metrics.json`` on all files;
-    the reference's resampled values are computed once per metric and shared by every row.
-    """
-
-    def __init__(self, reference: Path) -> None:
-        self.reference = reference
-        self._states: dict[Path, FileStates | str] = {}
-        self._reference_values: dict[str, np.ndarray] = {}
-
-    def _load(self, run_dir: Path) -> FileStates | str:
-        """The run's per-file states, or why there are none."""
-        if run_dir not in self._states:
-            path = run_dir / STATES_FILE
-            try:
-                self._states[run_dir] = FileStates.load(path) if path.is_file() else f"no {STATES_FILE} in {run_dir}"
-            except ValueError as error:
-                self._states[run_dir] = str(error)
-        return self._states[run_dir]
-
-    @staticmethod
-    def _whole(states: FileStates, run_dir: Path, key: str, logged: float) -> float | str:
-        """The metric on all files (in test order: bit for bit the logged total), or why it cannot be used."""
-        if key not in states.metrics:
-            return f"no per-file states of {key} in {run_dir / STATES_FILE}"
-        try:
-            value = states.value(key, list(states.files))
-        except ValueError as error:
-            return f"{run_dir / STATES_FILE}: {key}: {error}"
-        if not math.isclose(value, logged, rel_tol=REPRODUCE_TOLERANCE, abs_tol=1e-12):
-            return f"{run_dir / STATES_FILE} gives {key} = {value:.6g}, {METRICS_FILE} {logged:.6g}: not this test's"
-        return value
-
-    def p(self, run_dir: Path, key: str, logged: float, logged_reference: float) -> PValue:
-        row, ref = self._load(run_dir), self._load(self.reference)
-        for states in (row, ref):
-            if isinstance(states, str):
-                return PValue(BOOTSTRAP, None, states)
-        if set(row.files) != set(ref.files):
-            common = len(set(row.files) & set(ref.files))
-            return PValue(BOOTSTRAP, None, f"{run_dir} and {self.reference} were tested on different files "
-                                           f"({len(row.files)} and {len(ref.files)}, {common} in common)")
-        whole = self._whole(row, run_dir, key, logged), self._whole(ref, self.reference, key, logged_reference)
-        for value in whole:
-            if isinstance(value, str):
-                return PValue(BOOTSTRAP, None, value)
-        if row.metrics[key] != ref.metrics[key]:
-            return PValue(BOOTSTRAP, None, f"{key} is computed differently ({row.metrics[key]} vs {ref.metrics[key]})")
-        names = sorted(row.files)
-        draws = stats.resample_indices(len(names))
-        if key not in self._reference_values:
-            self._reference_values[key] = stats.bootstrap_values(_resampled(ref, key, names), draws)
-        return stats.paired_bootstrap(stats.bootstrap_values(_resampled(row, key, names), draws),
-                                      self._reference_values[key], whole[0] - whole[1])
-
-
-def _resampled(states: FileStates, key: str, names: list[str]) -> Callable[[np.ndarray], float]:
-    return lambda indices: states.value(key, [names[i] for i in indices])
 
 
 def _status(variant: str, failures: dict[str, int], missing: list[str], finished: int, total: int) -> str:
