@@ -174,3 +174,26 @@ def test_fit_writes_the_states_next_to_test_metrics(tmp_path):
     assert len(states.files) >= 2 and {"test/FGD", "test/SRGR", "test/BeatAlign", "test/LAD"} <= set(states.metrics)
     for key, value in states.values().items():
         assert torch.tensor(value, dtype=torch.float32).item() == logged[key], key
+
+
+@pytest.mark.slow
+def test_ddp_gathers_every_file_once(tmp_path):
+    """Two CPU processes score two files each; rank 0 saves all four, and they give the synced metrics."""
+    import subprocess
+    import sys
+
+    from shrink import tiny_args
+
+    recipe = Path(__file__).resolve().parents[2] / "recipes" / "hip_full.yaml"
+    env = {**os.environ, "WANDB_MODE": "disabled", "HIPKIT_RUNS": str(tmp_path / "runs")}
+    done = subprocess.run([sys.executable, "-m", "hipkit", "fit", "--config", str(recipe), *tiny_args(tmp_path),
+                           "--trainer.limit_val_batches", "1", "--run_name", "ddp", "--trainer.strategy", "ddp",
+                           "--trainer.devices", "2", "--trainer.accelerator", "cpu"],
+                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stderr[-3000:]
+    folder = tmp_path / "runs" / "ddp"
+    logged = json.loads((folder / "test_metrics.json").read_text())
+    states = FileStates.load(folder / file_states.FILE_NAME)
+    assert len(states.files) == 4  # the tiny corpus' test split, each file once
+    for key, value in states.values().items():  # the ranks' sums were added in another order
+        assert value == pytest.approx(logged[key], rel=1e-5), key
