@@ -146,6 +146,8 @@ def test_files_are_named_by_the_dataset_and_batches_of_several_files_keep_none()
     tracks = WholeFiles([track(n, i) for i, n in enumerate(NAMES)])
     assert file_states.batch_files(DataLoader(tracks, batch_size=1)) == list(enumerate(NAMES))
     assert file_states.batch_files(DataLoader(tracks, batch_size=2)) is None
+    torch.manual_seed(0)  # two passes of a shuffled order differ (p = 1/10! otherwise): names would not match
+    assert file_states.batch_files(DataLoader(list(range(10)), batch_size=1, shuffle=True)) is None
     assert file_states.batch_files(DataLoader([{"x": 1}, {"x": 2}], batch_size=None)) == [(0, "item0"), (1, "item1")]
     assert file_states.batch_files(DataLoader(Stream(), batch_size=1)) is None
     assert file_states.batch_files([DataLoader(tracks, batch_size=1)] * 2) is None  # several test loaders

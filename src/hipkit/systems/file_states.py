@@ -132,6 +132,8 @@ class FileStates:
         if not isinstance(files, dict) or not files:
             raise ValueError(f"{path}: files: expected a non-empty {{file name: {{metric key: states}}}}")
         for name, per_metric in files.items():
+            if not isinstance(per_metric, dict) or not all(isinstance(v, dict) for v in per_metric.values()):
+                raise ValueError(f"{path}: files.{name}: expected {{metric key: {{state: tensor}}}}")
             for key, states in per_metric.items():
                 if key not in metrics or not all(isinstance(v, torch.Tensor) for v in states.values()):
                     raise ValueError(f"{path}: files.{name}.{key}: expected tensors of a metric listed in metrics")
@@ -150,11 +152,17 @@ def write(folder: Path, states: FileStates | None) -> None:
 
 def batch_files(loaders: object) -> list[tuple[int, str]] | None:
     """(dataset index, file name) of each batch of a test loader, or None when the test is not one dataset item
-    per batch of a single map-style loader (then no per-file states are kept)."""
+    per batch of a single map-style loader in a fixed order (then no per-file states are kept)."""
     if not isinstance(loaders, DataLoader) or isinstance(loaders.dataset, IterableDataset):
         return None
-    batches = [[i] for i in loaders.sampler] if loaders.batch_sampler is None else list(loaders.batch_sampler)
-    if any(len(indices) != 1 for indices in batches):
+
+    def order() -> list[list[int]]:
+        if loaders.batch_sampler is None:  # batch_size=None: every dataset item is a batch
+            return [[i] for i in loaders.sampler]
+        return [list(indices) for indices in loaders.batch_sampler]
+
+    batches = order()
+    if any(len(indices) != 1 for indices in batches) or order() != batches:  # a shuffled order changes per pass
         return None
     tracks = getattr(loaders.dataset, "tracks", None)
     return [(i, str(tracks[i].name) if tracks is not None else f"item{i}") for [i] in batches]
