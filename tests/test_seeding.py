@@ -33,7 +33,7 @@ def runs() -> Path:
 
 
 def stage_dirs() -> set[str]:
-    return {p.name for p in (runs() / ".stages").iterdir()}
+    return {p.name for p in (runs() / ".stages").iterdir() if not p.name.startswith(".")}
 
 
 def final_weights(run: str) -> dict[str, torch.Tensor]:
@@ -61,14 +61,14 @@ def test_a_stage_does_not_depend_on_what_the_system_builds_before_it(tmp_path, m
     alone = runs()
     monkeypatch.setenv("HIPKIT_RUNS", str(tmp_path / "other_runs"))
     fit(tmp_path, "after_extra", "--model.init_args.extra", json.dumps(STAGE))  # drawn before the stages
-    assert stage_dirs() == {p.name for p in (alone / ".stages").iterdir()}
+    assert stage_dirs() == {p.name for p in (alone / ".stages").iterdir() if not p.name.startswith(".")}
     for stage in stage_dirs():
         weights = [torch.load(root / ".stages" / stage / "weights.pt", weights_only=True) for root in (alone, runs())]
         assert all(torch.equal(weights[0][name], weights[1][name]) for name in weights[0]), stage
 
 
 def stage_seeds() -> dict[str, int]:
-    return {p.name: json.loads((p / "stage.json").read_text())["seed"] for p in (runs() / ".stages").iterdir()}
+    return {p.name: json.loads((p / "stage.json").read_text())["seed"] for p in (runs() / ".stages").iterdir() if not p.name.startswith(".")}
 
 
 def test_the_evaluator_has_a_fixed_seed_and_other_stages_follow_stage_seed(tmp_path):

@@ -33,7 +33,7 @@ def fit(tmp_path, name="toy", **overrides):
 
 
 def stage_dirs(tmp_path):
-    return sorted(p.name for p in (tmp_path / "runs" / ".stages").iterdir())
+    return sorted(p.name for p in (tmp_path / "runs" / ".stages").iterdir() if not p.name.startswith("."))
 
 
 def test_stage_is_trained_once_reused_and_frozen(tmp_path, capsys):
@@ -103,3 +103,25 @@ def test_rerun_of_a_finished_run_resumes_instead_of_restarting(tmp_path, capsys)
     assert "[fit] resuming from" in out
     assert torch.load(checkpoint, weights_only=False)["global_step"] == 8
     assert os.path.getmtime(checkpoint) >= before
+
+
+def test_a_stage_lock_makes_a_concurrent_run_wait(tmp_path):
+    """Two runs needing one stage (hipkit ablate --jobs): the second waits until the first has released the lock."""
+    import threading
+    import time
+
+    from hipkit.stages import _exclusive
+
+    lock, order = tmp_path / "pd-0.lock", []
+
+    def second() -> None:
+        with _exclusive(lock):
+            order.append("second")
+
+    with _exclusive(lock):
+        waiting = threading.Thread(target=second)
+        waiting.start()
+        time.sleep(0.3)
+        order.append("first done")
+    waiting.join(5)
+    assert order == ["first done", "second"]

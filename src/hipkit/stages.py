@@ -3,7 +3,9 @@ autoencoder) are trained once per (component config, data config, stage trainer 
 
 A stage lives in ``<cache>/<name>-<key>/``: ``last.ckpt`` while it trains (so a killed stage resumes),
 ``weights.pt`` (a plain state dict, loaded with ``weights_only=True``) and ``stage.json`` once it is finished.
-``weights.pt`` is written atomically before ``stage.json``, so a stage is either complete or resumable.
+``weights.pt`` is written atomically before ``stage.json``, so a stage is either complete or resumable. Runs in
+parallel (``hipkit ablate --jobs``) take an exclusive lock on ``<cache>/.locks/<name>-<key>`` while they train or load a stage,
+so a stage two runs need is trained once and reused by the other.
 
 A stage's weights are a function of its key alone: it trains a fresh component, built right after every random
 generator was seeded with the stage's seed, so neither the rest of the system (built before it, in an order that
@@ -12,6 +14,7 @@ process-wide determinism flags as it found them.
 """
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import json
 import time
@@ -68,6 +71,26 @@ def ensure_stage(name: str, component: L.LightningModule, build: Callable[[], L.
     ``<runs>/.stages``, shared by every run and ablation variant.
     """
     folder = (cache or runs_root() / ".stages") / f"{name}-{key}"
+    locks = folder.parent / ".locks"  # outside the stage folder, which Lightning wants empty before it trains
+    locks.mkdir(parents=True, exist_ok=True)
+    with _exclusive(locks / folder.name):  # a concurrent run needing it waits, then reuses it
+        return _train_or_load(name, component, build, datamodule, folder, key, trainer_kwargs, seed)
+
+
+@contextmanager
+def _exclusive(lock: Path) -> Iterator[None]:
+    """Hold an exclusive advisory lock on ``lock`` (created if absent) for the duration of the block."""
+    with lock.open("a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def _train_or_load(name: str, component: L.LightningModule, build: Callable[[], L.LightningModule],
+                   datamodule: L.LightningDataModule, folder: Path, key: str, trainer_kwargs: dict,
+                   seed: int | None) -> Path:
     weights = folder / "weights.pt"
     if (folder / "stage.json").is_file():
         component.load_state_dict(torch.load(weights, map_location="cpu", weights_only=True))

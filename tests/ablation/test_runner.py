@@ -56,6 +56,9 @@ def test_commands_runs_and_wandb_environment(tmp_path):
     env = child_env(plan, variant, tmp_path / "runs")
     assert (env["WANDB_RUN_GROUP"], env["WANDB_JOB_TYPE"], env["WANDB_TAGS"]) == ("toy", "ablation", "toy,more")
     assert env["HIPKIT_RUNS"] == str((tmp_path / "runs").resolve())
+    assert env.get("OMP_NUM_THREADS") == os.environ.get("OMP_NUM_THREADS")  # the machine's default unless --jobs
+    limited = child_env(plan, variant, tmp_path / "runs", threads=1)
+    assert (limited["OMP_NUM_THREADS"], limited["MKL_NUM_THREADS"]) == ("1", "1")
 
 
 def test_runs_made_with_another_config_are_found(tmp_path):
@@ -160,10 +163,21 @@ stages: {{fgd: {{max_epochs: 2, enable_progress_bar: false}}, encoder: {{max_epo
     runs = tmp_path / "runs"
     ablate(plan, seeds=2, runs=runs)
     stages = sorted((p.name.split("-")[0], json.loads((p / "stage.json").read_text())["seed"])
-                    for p in (runs / ".stages").iterdir())
+                    for p in (runs / ".stages").iterdir() if not p.name.startswith("."))
     assert stages == [("encoder", 5), ("fgd", 0)]  # one of each for both seeds: the recipe's seed, the evaluator's
     logs = [(runs / "staged_plan" / "full" / f"seed{k}" / "log.txt").read_text() for k in (0, 1)]
     assert all(f"--seed_everything {k} --stage_seed 5" in log for k, log in enumerate(logs))
     mse = [json.loads((runs / "staged_plan" / "full" / f"seed{k}" / "test_metrics.json").read_text())["test/mse"]
            for k in (0, 1)]
     assert mse[0] != mse[1]  # the system itself varies with the seed
+
+
+def test_parallel_jobs_run_every_variant_once(tmp_path, toy_env, capsys):
+    runs = tmp_path / "runs"
+    ablate(write_plan(tmp_path, TWO.format(marker="x")), runs=runs, jobs=2)
+    out = capsys.readouterr().out
+    assert out.count("[ablate 1/2] toy/base: running") == 1 and out.count("[ablate 2/2] toy/more: running") == 1
+    rows = {r["variant"]: r for r in json.loads((runs / "toy" / "results.json").read_text())["rows"]}
+    assert rows["base"]["metrics"]["Score"]["mean"] == 1.0 and rows["more"]["metrics"]["Score"]["mean"] == 3.5
+    with pytest.raises(ValueError, match="jobs must be >= 1"):
+        ablate(write_plan(tmp_path, TWO.format(marker="x")), runs=runs, jobs=0)

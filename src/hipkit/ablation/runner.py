@@ -6,7 +6,8 @@ write and print the results table.
 - Runs go to ``<runs>/<plan>/<variant>/`` (``.../<variant>/seed<k>/`` with ``--seeds K > 1``, each run given
   ``--seed_everything k`` and ``--stage_seed <the variant's own seed_everything>``, so that the seeds vary the system
   while its pre-trained stages stay the recipe's, shared by every seed; with one seed the recipe's own seed is kept).
-  The child's output goes to ``log.txt`` there.
+  The child's output goes to ``log.txt`` there. ``--jobs N`` trains N runs at a time (each with cpu_count / N
+  threads), after the first run alone.
 - Resumable: a run with ``test_metrics.json`` is skipped; an interrupted one resumes from its ``last.ckpt`` (done by
   ``hipkit fit``); a failed one is reported (exit code, tail of its log) and the others still run.
 - Each run folder keeps the variant's resolved config as checked (``ablation_config.yaml``); if the plan or a recipe
@@ -24,6 +25,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import yaml
@@ -59,10 +61,14 @@ def fit_command(plan: Plan, variant: Variant, run_name: str, seed: int | None, s
     return [sys.executable, "-m", "hipkit", "fit", *plan.fit_args(variant), "--run_name", run_name, *seed_args]
 
 
-def child_env(plan: Plan, variant: Variant, root: Path) -> dict[str, str]:
-    """The environment of a variant's subprocess: the runs folder and the wandb grouping."""
-    return {**os.environ, "HIPKIT_RUNS": str(root.resolve()), "WANDB_RUN_GROUP": plan.name,
-            "WANDB_JOB_TYPE": "ablation", "WANDB_TAGS": f"{plan.name},{variant.name}"}
+def child_env(plan: Plan, variant: Variant, root: Path, threads: int | None = None) -> dict[str, str]:
+    """The environment of a variant's subprocess: the runs folder, the wandb grouping and, when given, the number of
+    CPU threads torch may use (``OMP_NUM_THREADS``)."""
+    env = {**os.environ, "HIPKIT_RUNS": str(root.resolve()), "WANDB_RUN_GROUP": plan.name,
+           "WANDB_JOB_TYPE": "ablation", "WANDB_TAGS": f"{plan.name},{variant.name}"}
+    if threads is not None:
+        env.update(OMP_NUM_THREADS=str(threads), MKL_NUM_THREADS=str(threads))
+    return env
 
 
 def _jsonargparse_message(text: str) -> str:
@@ -148,7 +154,7 @@ def _select(plan: Plan, only: list[str] | None) -> list[Variant]:
 
 
 def ablate(plan: Path, dry_run: bool = False, only: list[str] | None = None, seeds: int = 1,
-           runs: Path | None = None) -> Path:
+           runs: Path | None = None, jobs: int = 1) -> Path:
     """Run the variants of an ablation plan and write ``<runs>/<plan>/results.{md,csv,json}``.
 
     Args:
@@ -157,11 +163,14 @@ def ablate(plan: Path, dry_run: bool = False, only: list[str] | None = None, see
         only: run only these variants (the table still shows every finished variant).
         seeds: run each variant with seeds 0..seeds-1; the table shows mean ± std.
         runs: the runs folder (default ``$HIPKIT_RUNS`` or ``runs/``).
+        jobs: runs trained at the same time, each limited to cpu_count / jobs threads (also the first run, which
+            goes alone); a stage two runs need is trained once (``hipkit.stages``). Threads change float
+            summation order, so a table is reproducible at an unchanged ``jobs`` and machine.
 
     Returns the plan's results folder. Exits with an error (after writing the table) if any variant failed.
     """
-    if seeds < 1:
-        raise ValueError(f"seeds must be >= 1, got {seeds}")
+    if seeds < 1 or jobs < 1:
+        raise ValueError(f"seeds and jobs must be >= 1, got seeds={seeds}, jobs={jobs}")
     plan = load_plan(plan)
     variants = _select(plan, only)
     root = Path(runs) if runs is not None else runs_root()
@@ -180,23 +189,32 @@ def ablate(plan: Path, dry_run: bool = False, only: list[str] | None = None, see
         return folder
     failures: dict[str, int] = {}
     todo = [(v, name, seed) for v in variants for name, seed in run_names(plan, v, seeds)]
-    for index, (variant, name, seed) in enumerate(todo, 1):
+    threads = max(1, (os.cpu_count() or 1) // jobs) if jobs > 1 else None
+
+    def run(index: int, variant: Variant, name: str, seed: int | None) -> None:
         run_dir, step = root / name, f"[ablate {index}/{len(todo)}] {name}"
         if (run_dir / METRICS_FILE).is_file():
             print(f"{step}: finished before, skipped", flush=True)
-            continue
+            return
         print(f"{step}: running (log: {run_dir / LOG_FILE})", flush=True)
         atomic_write_text(run_dir / CONFIG_FILE, configs[variant.name])
         start = time.perf_counter()
         command = fit_command(plan, variant, name, seed, recipe_seed(configs[variant.name]))
-        code = run_variant(command, child_env(plan, variant, root), run_dir)
+        code = run_variant(command, child_env(plan, variant, root, threads), run_dir)
         if code == 0 and (run_dir / METRICS_FILE).is_file():
             print(f"{step}: done in {time.perf_counter() - start:.0f} s", flush=True)
-            continue
+            return
         failures[variant.name] = code
         why = f"exit {code}" if code else f"exit 0 but no {METRICS_FILE}: does the system define test_step?"
         print(f"{step}: FAILED ({why}); last lines of {run_dir / LOG_FILE}:\n{_tail(run_dir / LOG_FILE)}",
               flush=True)
+
+    numbered = [(index, *item) for index, item in enumerate(todo, 1)]
+    if numbered and jobs > 1:  # the first run alone: it writes the corpus and the preprocessing cache the others read
+        run(*numbered.pop(0))
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        for future in [pool.submit(run, *item) for item in numbered]:
+            future.result()
     rows = collect(plan, {v.name: [root / n for n, _ in run_names(plan, v, seeds)] for v in plan.variants}, failures)
     print(write_results(plan, rows, folder, seeds), flush=True)
     log_summary(plan, rows, folder)
