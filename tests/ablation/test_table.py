@@ -151,7 +151,7 @@ def test_one_run_per_row_gets_a_paired_bootstrap_over_test_files(plan, tmp_path)
     assert later.p is None and "were tested on different files (8 and 8, 0 in common)" in later.reason
 
     text = markdown(plan, list(rows.values()))
-    assert "paired bootstrap over the test files (1000 resamples with replacement" in text
+    assert "paired bootstrap over the test files (2000 resamples with replacement" in text
     assert "| face | ✓ | 10.22 | 97.2 | **−0.496** | <0.001 | −22.1 |" in text
     assert "| broken |  | 10.71 |  | +0 | 1 |  |" in text
     assert "- No p for `later` (FGD, SRGR): " in text
@@ -254,7 +254,7 @@ def test_resampled_values_are_cached_per_run_until_its_states_change(plan, tmp_p
     first = collect(plan, dirs, failures={})[1].cells["FGD"].test
     cache = torch.load(runs / "face" / "test_bootstrap.pt", weights_only=True)
     assert cache["meta"]["resamples"] == stats.BOOTSTRAP_RESAMPLES and cache["meta"]["seed"] == stats.BOOTSTRAP_SEED
-    assert set(cache["values"]) == {"test/fgd", "test/srgr"} and cache["values"]["test/fgd"].shape == (1000,)
+    assert set(cache["values"]) == {"test/fgd", "test/srgr"} and cache["values"]["test/fgd"].shape == (2000,)
 
     def fail(*args):
         raise AssertionError("recomputed")

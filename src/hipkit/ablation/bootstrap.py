@@ -6,7 +6,9 @@ resampled with the same draws of the files sorted by name, and every metric is r
 summed states. A run's resampled values are kept in ``<run>/test_bootstrap.pt`` (``torch.load(weights_only=True)``:
 ``{"meta": {states_sha256, seed, resamples, files}, "values": {metric key: (resamples,) float64}}``) and reused
 while the states file, the seed, the number of resamples and the files are unchanged: an FGD value costs one
-``sqrtm`` of a D x D matrix (D = 300: 0.1-0.3 s on one CPU core), so 1000 resamples cost minutes per run.
+``sqrtm`` of a D x D matrix (D = 300: 0.05-0.2 s on one CPU core, more when fewer windows than D make it
+singular), so 2000 resamples cost minutes per run. The resampling runs with one BLAS thread: on a busy machine two
+threads per ``sqrtm`` made it 25 times slower.
 """
 from __future__ import annotations
 
@@ -18,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from threadpoolctl import threadpool_limits
 
 from hipkit.ablation import stats
 from hipkit.ablation.stats import BOOTSTRAP, PValue
@@ -93,9 +96,10 @@ class PairedFiles:
             cache = _read_cache(path, meta)
             if key not in cache:
                 start = time.perf_counter()
-                cache[key] = torch.from_numpy(stats.bootstrap_values(
-                    lambda indices: run.states.value(key, [names[i] for i in indices]),
-                    stats.resample_indices(len(names))))
+                with threadpool_limits(1):
+                    cache[key] = torch.from_numpy(stats.bootstrap_values(
+                        lambda indices: run.states.value(key, [names[i] for i in indices]),
+                        stats.resample_indices(len(names))))
                 print(f"[table] {run.folder}: {key} on {stats.BOOTSTRAP_RESAMPLES} resamples of {len(names)} files "
                       f"in {time.perf_counter() - start:.1f} s", flush=True)
                 with atomic_path(path) as temp:

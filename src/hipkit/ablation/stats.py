@@ -18,7 +18,7 @@ import numpy as np
 import scipy.stats
 
 ALPHA = 0.05  # a delta with p < ALPHA is "resolved"
-BOOTSTRAP_RESAMPLES = 1000
+BOOTSTRAP_RESAMPLES = 2000
 BOOTSTRAP_SEED = 0
 WELCH, BOOTSTRAP = "welch", "bootstrap"
 
