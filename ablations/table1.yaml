@@ -33,3 +33,8 @@ variants:
     configs: [../recipes/hip_full.yaml]
     labels: {Inputs: "audio, text"}
     paper: {FGD: 70.9, SRGR: 0.283, Diversity: 13.51, BeatAlign: 0.787}
+claims:
+  - {claim: "HIP beats S2G", variant: hip, against: s2g, metric: FGD}
+  - {claim: "HIP beats Trimodal", variant: hip, against: trimodal, metric: FGD}
+  - {claim: "HIP beats Habibie", variant: hip, against: habibie, metric: FGD}
+  - {claim: "HIP beats CaMN", variant: hip, against: camn, metric: FGD}

@@ -13,3 +13,6 @@ variants:
   - name: hip
     configs: [../recipes/hip_full.yaml]
     paper: {LAD: 0.042, FAD: 0.361}
+claims:
+  - {claim: "HIP's face beats Habibie's (LAD)", variant: hip, against: habibie, metric: LAD}
+  - {claim: "HIP's face beats Habibie's (FAD)", variant: hip, against: habibie, metric: FAD}

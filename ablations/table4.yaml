@@ -11,3 +11,5 @@ variants:
   - name: camn_pd
     configs: [../recipes/camn_pd.yaml]
     paper: {FGD: 84.3}
+claims:
+  - {claim: "P helps CaMN", variant: camn_pd, against: camn, metric: FGD}

@@ -35,3 +35,11 @@ variants:
     configs: [../recipes/variants/n10.yaml]
     labels: {F: "✓", P: "w. NP", N: 10}
     paper: {FGD: 70.9}
+claims:
+  - {claim: "F helps (with P)", variant: full, against: no_face, metric: FGD}
+  - {claim: "F helps (without P)", variant: no_pd, against: no_face_no_pd, metric: FGD}
+  - {claim: "P helps (with F)", variant: full, against: no_pd, metric: FGD}
+  - {claim: "P helps (without F)", variant: no_face, against: no_face_no_pd, metric: FGD}
+  - {claim: "NP matters", variant: full, against: no_np, metric: FGD}
+  - {claim: "N = 10 beats N = 5", variant: full, against: n5, metric: FGD}
+  - {claim: "N = 5 beats N = 2", variant: n5, against: n2, metric: FGD}

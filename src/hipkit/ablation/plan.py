@@ -9,6 +9,8 @@ A plan is a YAML file (read with ``yaml.safe_load``); paths are relative to the 
     metrics:
       - {name: FGD, key: test/fgd, better: lower}   # key: an entry of the run's test_metrics.json
     reference: full                   # the row every delta is taken against (default: the first variant)
+    claims:                           # optional: the paper's claims, each judged on our runs (ablation.claims)
+      - {claim: "F helps", variant: full, against: no_face, metric: FGD}
     variants:
       - name: full
         configs: [../recipes/variants/n5.yaml]      # optional extra config files, after base
@@ -27,7 +29,8 @@ from typing import Any
 
 import yaml
 
-PLAN_KEYS = {"name", "title", "base", "set", "metrics", "reference", "variants"}
+PLAN_KEYS = {"name", "title", "base", "set", "metrics", "reference", "variants", "claims"}
+CLAIM_KEYS = {"claim", "variant", "against", "metric"}
 VARIANT_KEYS = {"name", "configs", "set", "labels", "paper"}
 METRIC_KEYS = {"name", "key", "better"}
 
@@ -57,6 +60,16 @@ class Variant:
 
 
 @dataclass(frozen=True)
+class Claim:
+    """The paper's claim that ``variant`` is better than ``against`` on ``metric``."""
+
+    claim: str
+    variant: str
+    against: str
+    metric: str
+
+
+@dataclass(frozen=True)
 class Plan:
     path: Path
     name: str
@@ -66,6 +79,7 @@ class Plan:
     metrics: tuple[Metric, ...]
     reference: str
     variants: tuple[Variant, ...]
+    claims: tuple[Claim, ...] = ()
 
     def variant(self, name: str) -> Variant:
         for variant in self.variants:
@@ -179,4 +193,19 @@ def load_plan(path: Path | str, check_files: bool = True) -> Plan:
     title = raw.get("title", name)
     if not isinstance(title, str):
         raise _fail(path, "title", f"expected a string, got {title!r}")
-    return Plan(path, name, title, base, dict(_mapping(raw.get("set"), path, "set")), metrics, reference, variants)
+    claim_list = raw.get("claims") or []
+    if not isinstance(claim_list, list):
+        raise _fail(path, "claims", "expected a list of {claim, variant, against, metric}")
+    claims = tuple(_claim(c, path, f"claims[{i}]", names, metric_names) for i, c in enumerate(claim_list))
+    return Plan(path, name, title, base, dict(_mapping(raw.get("set"), path, "set")), metrics, reference, variants,
+                claims)
+
+
+def _claim(value: Any, path: Path, where: str, variants: list[str], metrics: list[str]) -> Claim:
+    value = _mapping(value, path, where, CLAIM_KEYS)
+    if not isinstance(value.get("claim"), str) or not value["claim"]:
+        raise _fail(path, f"{where}.claim", "expected the claim's wording, e.g. 'F helps'")
+    for field_name, allowed in (("variant", variants), ("against", variants), ("metric", metrics)):
+        if value.get(field_name) not in allowed:
+            raise _fail(path, f"{where}.{field_name}", f"{value.get(field_name)!r} is not one of {', '.join(allowed)}")
+    return Claim(value["claim"], value["variant"], value["against"], value["metric"])

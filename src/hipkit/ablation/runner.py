@@ -30,6 +30,7 @@ from pathlib import Path
 
 import yaml
 
+from hipkit.ablation.claims import judge
 from hipkit.ablation.plan import Plan, PlanError, Variant, load_plan
 from hipkit.ablation.table import METRICS_FILE, Row, collect, flat_rows, write_results
 from hipkit.atomic import atomic_write_text
@@ -215,8 +216,9 @@ def ablate(plan: Path, dry_run: bool = False, only: list[str] | None = None, see
     with ThreadPoolExecutor(max_workers=jobs) as pool:
         for future in [pool.submit(run, *item) for item in numbered]:
             future.result()
-    rows = collect(plan, {v.name: [root / n for n, _ in run_names(plan, v, seeds)] for v in plan.variants}, failures)
-    print(write_results(plan, rows, folder, seeds), flush=True)
+    run_dirs = {v.name: [root / n for n, _ in run_names(plan, v, seeds)] for v in plan.variants}
+    rows = collect(plan, run_dirs, failures)
+    print(write_results(plan, rows, folder, seeds, judge(plan, rows, run_dirs)), flush=True)
     log_summary(plan, rows, folder)
     if failures:
         raise SystemExit(f"hipkit ablate: {len(failures)} variant(s) failed: "

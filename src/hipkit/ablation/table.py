@@ -17,7 +17,7 @@ import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from hipkit.ablation import stats
+from hipkit.ablation import claims, stats
 from hipkit.ablation.bootstrap import PairedFiles
 from hipkit.ablation.plan import Plan
 from hipkit.ablation.provenance import Evaluator, budget_text, read_budget, read_evaluator
@@ -261,14 +261,17 @@ def as_json(plan: Plan, rows: list[Row], seeds: int) -> dict:
     }
 
 
-def write_results(plan: Plan, rows: list[Row], folder: Path, seeds: int) -> str:
-    """Write ``results.md``, ``results.csv`` and ``results.json`` atomically into ``folder``; return the markdown."""
-    text = markdown(plan, rows)
+def write_results(plan: Plan, rows: list[Row], folder: Path, seeds: int, verdicts: list | None = None) -> str:
+    """Write ``results.md``, ``results.csv`` and ``results.json`` atomically into ``folder``; return the markdown.
+    ``verdicts`` (``claims.judge``) add the claims section and the JSON's ``claims``."""
+    verdicts = verdicts or []
+    text = markdown(plan, rows) + claims.markdown(verdicts)
     atomic_write_text(folder / "results.md", text)
     columns, data = flat_rows(plan, rows)
     with atomic_path(folder / "results.csv") as temp, temp.open("w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(columns)
         writer.writerows(data)
-    atomic_write_text(folder / "results.json", json.dumps(as_json(plan, rows, seeds), indent=2, ensure_ascii=False))
+    result = {**as_json(plan, rows, seeds), "claims": claims.as_json(verdicts)}
+    atomic_write_text(folder / "results.json", json.dumps(result, indent=2, ensure_ascii=False))
     return text
