@@ -1,5 +1,5 @@
 """SpeechMotionCorr / SpeechMotionLag: a **hipkit measure**, not an official metric of BEAT, HIP or EMAGE, of
-whether hand motion follows the speech in time (BeatAlign cannot tell on dense onsets: README, fidelity notes).
+whether hand motion follows the speech in time (BeatAlign cannot tell on dense onsets: docs/FIDELITY.md).
 
 Per file, with T pose frames at ``fps``:
 - motion m[t]: mean speed of the two wrists (RightHand, LeftHand) from forward kinematics of the 141 angles on

@@ -71,7 +71,7 @@ __all__ = ["DEFAULT_MINUTES", "EXTENSIONS", "MANIFEST", "VERSION", "WORD_VECTORS
            "take_streams"]
 
 VERSION = 3  # 2: a quarter of version 1's motion noise; 3: speech-gated, speech-locked, one-to-many motion
-DEFAULT_MINUTES = 35.2  # 88 takes of 24 s: 44 train as at 28 minutes (README, The embedded corpus), 32 test
+DEFAULT_MINUTES = 35.2  # 88 takes of 24 s: 44 train as at 28 minutes (docs/CORPUS.md), 32 test
 MANIFEST = "synth.json"
 WORD_VECTORS = "word_vectors.vec"
 EXTENSIONS = (".bvh", ".json", ".wav", ".TextGrid", ".csv", ".txt")
