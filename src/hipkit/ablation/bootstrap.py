@@ -128,3 +128,13 @@ class PairedFiles:
         names = sorted(row.states.files)
         return stats.paired_bootstrap(self._resampled(row, key, names), self._resampled(ref, key, names),
                                       whole[0] - whole[1])
+
+
+def delta_test(values: list[float], reference: list[float], dirs: list[Path], key: str,
+               paired: PairedFiles | None) -> PValue:
+    """The p-value of mean(values) - mean(reference): Welch over seeds, or, when both sides are one run (``paired``
+    is the reference run's ``PairedFiles``, else None; ``dirs`` the row's run folders), the paired bootstrap over
+    the test files."""
+    if len(dirs) > 1 or paired is None:
+        return stats.welch(values, reference)
+    return paired.p(dirs[0], key, values[0], reference[0])

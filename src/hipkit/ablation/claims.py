@@ -15,8 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from hipkit.ablation import stats
-from hipkit.ablation.bootstrap import PairedFiles
+from hipkit.ablation.bootstrap import PairedFiles, delta_test
 from hipkit.ablation.plan import Claim, Plan
 from hipkit.ablation.stats import PValue
 
@@ -53,11 +52,9 @@ def judge(plan: Plan, rows: list, run_dirs: dict[str, list[Path]]) -> list[Verdi
         if row.budget != other.budget or _evaluators(row) != _evaluators(other):
             verdicts.append(Verdict(claim, delta, paper_delta, None, NOT_RESOLVED, "other budget or evaluator"))
             continue
-        dirs, against_dirs = run_dirs[claim.variant], run_dirs[claim.against]
-        if len(dirs) == 1 and len(against_dirs) == 1:
-            test = PairedFiles(against_dirs[0]).p(dirs[0], key[claim.metric], cell.values[0], base.values[0])
-        else:
-            test = stats.welch(cell.values, base.values)
+        against_dirs = run_dirs[claim.against]
+        paired = PairedFiles(against_dirs[0]) if len(against_dirs) == 1 else None
+        test = delta_test(cell.values, base.values, run_dirs[claim.variant], key[claim.metric], paired)
         if not test.resolved:
             verdicts.append(Verdict(claim, delta, paper_delta, test, NOT_RESOLVED, test.reason or ""))
         else:

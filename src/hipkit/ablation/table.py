@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from hipkit.ablation import claims, stats
-from hipkit.ablation.bootstrap import PairedFiles
+from hipkit.ablation.bootstrap import PairedFiles, delta_test
 from hipkit.ablation.plan import Plan
 from hipkit.ablation.provenance import Evaluator, budget_text, read_budget, read_evaluator
 from hipkit.ablation.stats import BOOTSTRAP, WELCH, PValue
@@ -121,10 +121,7 @@ def collect(plan: Plan, run_dirs: dict[str, list[Path]], failures: dict[str, int
             if cell.mean is None or ref.mean is None:
                 continue
             cell.delta = cell.mean - ref.mean
-            if len(dirs) > 1 or paired is None:
-                cell.test = stats.welch(cell.values, ref.values)
-            else:
-                cell.test = paired.p(dirs[0], metric.key, cell.values[0], ref.values[0])
+            cell.test = delta_test(cell.values, ref.values, dirs, metric.key, paired)
             cell.resolved = cell.test.resolved and not (row.budget_differs or row.evaluator_differs)
     return rows
 
