@@ -1,4 +1,4 @@
-"""BEAT's split rule against the table of beat_format.md 5.2, every take index."""
+"""BEAT's split rule against the table of docs/FORMATS.md 5.2, every take index."""
 import pytest
 
 from hipkit.data.splits import four_hour_split, half_offset, split_of
@@ -8,7 +8,7 @@ def _ranges(*spans):
     return {k for a, b in spans for k in range(a, b + 1)}
 
 
-# beat_format.md 5.2, typed in from the table (not derived from the implementation's constants).
+# docs/FORMATS.md 5.2, typed in from the table (not derived from the implementation's constants).
 SPEECH = {
     "test": _ranges((1, 8)) | {65, 73, 81, 87, 95, 103, 111},
     "val": _ranges((57, 64)) | {72, 80, 86, 94, 102, 110, 118},

@@ -1,6 +1,6 @@
 """Transcript words -> ids -> vectors: the corpus ``Vocabulary`` and the trainable ``WordEmbedding``.
 
-BEAT's rules (``build_vocab.py``; shared/reference/beat_format.md section 4.2):
+BEAT's rules (``build_vocab.py``; docs/FORMATS.md section 4.2):
 
 - specials PAD 0, SOS 1, EOS 2, UNK 3; an unknown word maps to UNK;
 - the vocabulary is built over the TextGrids of train, val and test, with ``, . ? !`` replaced by spaces;

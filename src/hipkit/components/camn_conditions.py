@@ -1,4 +1,4 @@
-"""CaMN's face, speaker and emotion encoders (BEAT ECCV'22; baselines.md §1.2), each -> per-frame features.
+"""CaMN's face, speaker and emotion encoders (BEAT ECCV'22, ``models/camn.py``), each -> per-frame features.
 
 - ``FaceEncoder``: blendshapes (B, T, F) -> four ``ResidualBlock1d`` (F->16 k7, 16->16 k3, 16->16 k3 identity
   shortcut, 16->out_dim k3), stride 1 -> (B, T, out_dim = 32).

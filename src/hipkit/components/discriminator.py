@@ -1,4 +1,4 @@
-"""Clip discriminator of BEAT's CaMN (``ConvDiscriminator``, baselines.md §1.4), shared by the baselines' GANs.
+"""Clip discriminator of BEAT's CaMN (``ConvDiscriminator``, BEAT's ``models/camn.py``), shared by the baselines' GANs.
 
 pose (B, T, 141) [⊕ condition (B, T, C)] -> Conv1d(k3, no padding) D->16 -> BN -> LeakyReLU -> 16->8 -> BN ->
 LeakyReLU -> 8->8 (T -> T-6) -> bidirectional RNN (8 -> hidden, 4 layers, dropout 0.3; directions summed) ->
@@ -6,7 +6,7 @@ Linear(hidden -> 1) per frame -> Linear(T-6 -> 1) over time -> sigmoid -> (B,) p
 
 Fidelity notes: the official ``forward`` passes an undefined ``decoder_hidden`` to the LSTM (adversarial training
 crashes if enabled); here the RNN starts from zeros. The last conv has no BN/activation (Yoon's layout, which BEAT
-copies; baselines.md lists only the widths). Yoon et al. (Trimodal) use a GRU (``rnn="gru"``) and
+copies; BEAT's config gives only the widths). Yoon et al. (Trimodal) use a GRU (``rnn="gru"``) and
 ``LeakyReLU(True)`` (slope 1.0); BEAT's slope is 0.1. ``condition_dim`` > 0 concatenates per-frame conditions
 (audio features for Habibie et al.'s audio-conditioned discriminator). The time Linear fixes the clip length
 (``frames``, 34 = training windows): the discriminator only sees training clips.

@@ -4,7 +4,7 @@ h^fus (B, T, H) -> LSTM periodic decoder -> predicted per-frame (A, F, B, S) (B,
 -> expert weights w (B, T, E); experts D_w (3 weight-blended FC layers) on h^fus -> periodic element (B, T, 141),
 added to the generator's pose. Loss: sum over Z in {A, F, B, S} of the mean squared error to the PD's pseudo-targets.
 
-Choices and fidelity notes (shared/reference/deepphase_and_moe.md §2 and §4):
+Choices and fidelity notes (HIP §III-D eq. 11; AI4Animation's weight-blended experts):
 
 - Blending (LMP/MANN): each layer holds E expert matrices; the layer applies W(w) = sum_e w_e W_e, b(w) = sum_e w_e b_e
   with the same w for all three layers; w is computed per frame. Init W ~ U(±sqrt(6 / (in * out))), b = 0

@@ -1,4 +1,4 @@
-"""BEAT v1's FGD motion autoencoder (``HalfEmbeddingNet``: ``PoseEncoderConv`` + ``PoseDecoderConv``), metrics.md 2.1-2.3.
+"""BEAT v1's FGD motion autoencoder (``HalfEmbeddingNet``: ``PoseEncoderConv`` + ``PoseDecoderConv``).
 
 The encoder maps a normalised 34-frame window (B, 34, 141) to a 300-d feature (``fc_mu``'s output, no sampling);
 FGD is the Fréchet distance of those features. Module names mirror the official ones (``net.0.0`` = first conv)

@@ -3,7 +3,7 @@
 Window x (M, W, 141) -> encoder E_d -> latent y (M, N, W) -> periodic branch (FFT layer -> A, F, B; per-channel FC
 + atan2 -> S; sinusoid y_p) + optional non-periodic branch E_np(y) -> decoder D_bh(y_p + y_np) -> (M, W, 141).
 
-Choices and fidelity notes (see shared/reference/deepphase_and_moe.md §1 and §3):
+Choices and fidelity notes (HIP §III-B eqs. 1-6; DeepPhase's PAE, AI4Animation ``PAE.py``):
 
 - Amplitude: eq. 2 writes A = sqrt(2/T * sum P); with P = |Q|^2 that is sqrt(T/2) too large. The default
   ``amplitude="deepphase"`` uses A = 2 sqrt(sum_{j>=1} |Q_j|^2) / W (exact for a pure tone); ``"paper_literal"``

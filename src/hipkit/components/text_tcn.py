@@ -1,4 +1,4 @@
-"""BEAT's transcript encoder (CaMN ``TextEncoderTCN``; baselines.md §1.2): word ids (B, T) -> (B, T, out_dim).
+"""BEAT's transcript encoder (CaMN ``TextEncoderTCN``, BEAT's ``models/camn.py``): word ids (B, T) -> (B, T, out_dim).
 
 Embedding (vocab x word_dim, trainable; ``hipkit.audio.text.WordEmbedding``) -> dropout 0.1 -> causal TCN
 (``levels`` residual blocks of ``hidden`` channels, kernel 2, dilation 2^i, weight-normalised convs, ReLU,

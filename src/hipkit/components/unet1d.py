@@ -4,7 +4,7 @@
 linear upsampling to the matching skip length, concatenation with the skip (pix2pix-style), Conv1d k3 -> BN ->
 LeakyReLU(0.2). Any T works (the upsampling matches the skip lengths), so whole test files run in one pass.
 Fidelity note: Ginosar et al. describe an audio-to-pose 1-D U-Net; widths, depth and the skip merge are not given
-in baselines.md (uncertain); here every level has the same width.
+in their paper (uncertain); here every level has the same width.
 """
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""BEAT's raw-waveform audio encoder (CaMN ``WavEncoder``; baselines.md §1.2) and its residual 1-D block.
+"""BEAT's raw-waveform audio encoder (CaMN ``WavEncoder``, BEAT's ``models/camn.py``) and its residual 1-D block.
 
 waveform (B, S) -> six ``ResidualBlock1d`` (total stride 1080) -> (B, T', out_dim), T' = 34 for BEAT's 36266-sample
 window of 34 frames. ``match_frames`` then repeats the last frame (or crops) to the pose length T, as BEAT does.

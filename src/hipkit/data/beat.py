@@ -1,4 +1,4 @@
-"""BEAT v1 files: discovery, name parsing and per-file preprocessing to 15 fps arrays (beat_format.md §1, 3-5).
+"""BEAT v1 files: discovery, name parsing and per-file preprocessing to 15 fps arrays (docs/FORMATS.md §1, 3-5).
 
 ``discover(root, speakers)`` finds ``<root>/<spk>/<spk>_<name>_<type>_<a>_<b>.bvh`` with its companions
 (``.json`` face, ``.wav``/``.flac``/``.mp3`` audio, ``.TextGrid``, ``.csv`` emotion, ``.txt`` semantic).

@@ -1,4 +1,4 @@
-"""BEAT2 (SMPL-X + FLAME, 30 fps) reader and windowed dataset (shared/reference/beat_format.md section 6).
+"""BEAT2 (SMPL-X + FLAME, 30 fps) reader and windowed dataset (docs/FORMATS.md section 6).
 
 Root layout: ``smplxflame_30/<id>.npz``, ``wave16k/<id>.wav``, ``train_test_split.csv`` (columns ``id,type``,
 type in train / val / test / additional). An id listed in the CSV whose npz or wav is missing is skipped with a

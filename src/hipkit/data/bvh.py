@@ -3,7 +3,7 @@
 - ``read_bvh(path, every, offset)`` -> ``BvhMotion``: header parsed line by line (``bvh_hierarchy``), motion rows in
   one compiled/vectorised pass (``motion_rows``), no Python loop over frames. ``motion`` is (F, C) float64.
 - ``beat_frame_offset(header_lines, every)``: BEAT keeps the motion lines whose 0-based *file* line index ``i`` has
-  ``i % every == 0`` (beat_format.md §5.1): 431 header lines and ``every = 8`` keep rows 1, 9, 17, ...
+  ``i % every == 0`` (docs/FORMATS.md §5.1): 431 header lines and ``every = 8`` keep rows 1, 9, 17, ...
 - ``write_bvh(path, skeleton, motion, frame_time)``: standard HIERARCHY / MOTION text, tab-separated ``%.6f`` values,
   written to a temp file in the same folder then ``os.replace``d (atomic).
 

@@ -1,6 +1,6 @@
 """Dataset normalisation statistics: BEAT's official pooled stats and a corrected train-only variant.
 
-``official`` (beat_format.md §5.3): per speaker, mean/std over **all** frames of every file of that speaker (train,
+``official`` (docs/FORMATS.md §5.3): per speaker, mean/std over **all** frames of every file of that speaker (train,
 val and test), then pooled over speakers with weights w_i = speaker audio minutes:
 ``mu = sum w_i mu_i / sum w_i``, ``sigma^2 = sum w_i (sigma_i^2 + (mu_i - mu)^2) / sum w_i``; no epsilon.
 Population std (``np.std``, ddof 0) as BEAT. Pose (141), face (per dim) and audio (one scalar over samples).

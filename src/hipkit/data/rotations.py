@@ -5,7 +5,7 @@
 - ``matrix_to_axis_angle``: through a unit quaternion (Shepperd's branch choice: the largest of ``w, x, y, z``
   is recovered from the diagonal), then ``angle = 2 atan2(|xyz|, w)``; stable near 0 and near pi. The angle
   returned lies in [0, pi].
-- rot6d is the **row form** of EMAGE / pytorch3d ``matrix_to_rotation_6d`` (shared/reference/beat_format.md 6.4):
+- rot6d is the **row form** of EMAGE / pytorch3d ``matrix_to_rotation_6d`` (docs/FORMATS.md 6.4):
   the first two rows of R concatenated, ``(..., 3, 3) -> (..., 6)``; the inverse is Gram-Schmidt on the two rows,
   the third row their cross product. It is not Zhou et al.'s two-column form; the FGD encoder of BEAT2 needs rows.
 """

@@ -1,6 +1,6 @@
 """BEAT v1 skeleton: the 75-joint / 228-channel BVH hierarchy and the 141-d training vector.
 
-Facts from ``shared/reference/beat_format.md`` sections 2-3:
+Facts from ``docs/FORMATS.md`` sections 2-3:
 
 - ``JOINTS``: the 75 BVH joint names in file (depth-first) order; ``Hips`` has 6 channels (3 position +
   3 rotation), every other joint 3 rotation channels, so a motion row has 6 + 74 * 3 = 228 values.

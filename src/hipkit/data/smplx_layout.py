@@ -1,4 +1,4 @@
-"""SMPL-X joint layout of BEAT2 poses and EMAGE's part masks (shared/reference/beat_format.md 6.2, 6.4).
+"""SMPL-X joint layout of BEAT2 poses and EMAGE's part masks (docs/FORMATS.md 6.2, 6.4).
 
 ``poses`` (T, 165) holds axis-angle for the 55 joints of ``SMPLX_JOINTS``; rot6d (T, 330) holds 6 values per joint
 in the same order, so joint j occupies columns ``6 j .. 6 j + 5`` (``rot6d_columns``).
@@ -7,7 +7,7 @@ Parts (EMAGE VQ-VAEs): ``upper`` 13 joints (78 rot6d), ``hands`` 30 finger joint
 EMAGE appends 3 translation + 4 foot-contact values, 61 in all, taken from ``trans`` / contacts, not from rot6d),
 ``face`` the jaw (6; EMAGE appends the 100 expressions, 106 in all). The eyes (23, 24) belong to no part.
 Fidelity note: HIP does not say how its body-27 / hands-114 split maps onto SMPL-X; hipkit's natural mapping is
-body = ``upper``, hands = ``hands`` (beat_format.md 6.4).
+body = ``upper``, hands = ``hands`` (docs/FORMATS.md 6.4).
 """
 from __future__ import annotations
 

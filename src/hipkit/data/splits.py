@@ -1,4 +1,4 @@
-"""BEAT v1 train/val/test split rules (beat_format.md §5.2).
+"""BEAT v1 train/val/test split rules (docs/FORMATS.md §5.2).
 
 4-hour speakers (ids 1, 2, 3, 4, 6, 7, 8, 9, 11, 21), by take index:
 

@@ -1,6 +1,6 @@
 """Audio loading: WAV / FLAC / MP3 (anything libsndfile reads) -> mono float32 at 16 kHz.
 
-BEAT loads audio with ``librosa.load(wav, sr=16000)`` (beat_format.md §5.1): channels averaged to mono, then
+BEAT loads audio with ``librosa.load(wav, sr=16000)`` (docs/FORMATS.md §5.1): channels averaged to mono, then
 resampled with librosa's default ``soxr_hq``. ``load_wave`` does the same steps with soundfile for decoding and
 ``librosa.resample(res_type="soxr_hq")`` (the resampler ``librosa.load`` uses; no warnings, no audioread), so a
 16 kHz file gives exactly its samples and other rates match ``librosa.load``.

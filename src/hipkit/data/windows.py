@@ -1,4 +1,4 @@
-"""BEAT's training windows (beat_format.md §5.4) and the datasets that serve them.
+"""BEAT's training windows (docs/FORMATS.md §5.4) and the datasets that serve them.
 
 - Train/val: windows of ``length`` = 34 frames with ``stride`` = 10; a file of N frames gives
   ``floor((N - length) / stride) + 1`` windows (0 when N < length).

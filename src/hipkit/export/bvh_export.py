@@ -12,7 +12,7 @@ Fidelity notes:
   template whose rotation order differs from the training data's (e.g. ZXY vs XYZ) gives wrong poses: use a BVH
   from the same dataset as the template.
 - The root rotation and the dropped joints (Spine1-3, Head, fingertips "4", legs) are 0, as in BEAT's
-  ``bvh_rot_vis`` result files (beat_format.md §5.1), so the head follows Neck1 rigidly and the legs hang straight.
+  ``bvh_rot_vis`` result files (docs/FORMATS.md §5.1), so the head follows Neck1 rigidly and the legs hang straight.
 """
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """Write generated ARKit blendshapes in BEAT's face JSON format (read back with ``hipkit.data.annotations``).
 
-File: ``{"names": [F names], "frames": [{"time": t, "weights": [F values]}, ...]}`` (beat_format.md §4.1).
+File: ``{"names": [F names], "frames": [{"time": t, "weights": [F values]}, ...]}`` (docs/FORMATS.md §4.1).
 
 Fidelity notes:
 - ``fps_out=60`` (BEAT's face rate): the model-rate track is linearly interpolated onto ``k / 60`` s for

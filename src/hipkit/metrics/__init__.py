@@ -1,7 +1,7 @@
 """hipkit.metrics: BEAT v1 / BEAT2 evaluators, each a functional core plus a thin ``torchmetrics.Metric``.
 
 Every metric documents its official-code quirks and offers ``mode="official" | "corrected"`` where they differ
-(``shared/reference/metrics.md`` section 9).
+(docs/FIDELITY.md, Metrics).
 """
 from hipkit.metrics.beat_align import BeatAlign
 from hipkit.metrics.beat_consistency import BeatConsistency

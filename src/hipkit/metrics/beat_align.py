@@ -1,4 +1,4 @@
-"""BeatAlign (BEAT v1, metrics.md section 6): how close motion beats (speed minima) are to audio onsets."""
+"""BeatAlign (BEAT v1, ``utils/metric.py`` ``alignment``): how close motion beats (speed minima) are to audio onsets."""
 from __future__ import annotations
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""BC, beat consistency of EMAGE / BEAT2 (metrics.md section 7), on SMPL-X joint positions."""
+"""BC, beat consistency of EMAGE / BEAT2 (EMAGE's ``utils/metric.py`` ``alignment``), on SMPL-X joint positions."""
 from __future__ import annotations
 
 import numpy as np

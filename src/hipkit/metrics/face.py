@@ -1,4 +1,4 @@
-"""Face metrics: HIP's LAD / FAD on ARKit blendshapes (metrics.md 8.1) and BEAT2 vertex MSE / LVD (8.2)."""
+"""Face metrics: HIP's LAD / FAD on ARKit blendshapes (HIP §IV) and BEAT2 vertex MSE / LVD (EMAGE's)."""
 from __future__ import annotations
 
 from collections.abc import Sequence

@@ -1,4 +1,4 @@
-"""FGD on BEAT v1 (metrics.md section 2.4): Fréchet distance of autoencoder features of 34/10 windows."""
+"""FGD on BEAT v1 (BEAT v1's ``test.py``): Fréchet distance of autoencoder features of 34/10 windows."""
 from __future__ import annotations
 
 import torch

@@ -1,4 +1,4 @@
-"""Fréchet distance between two Gaussian feature distributions (metrics.md section 1).
+"""Fréchet distance between two Gaussian feature distributions (as BEAT's and EMAGE's FGD code compute it).
 
 d² = ‖μ₁ − μ₂‖² + tr Σ₁ + tr Σ₂ − 2 tr √(Σ₁Σ₂), Σ unbiased (n − 1).
 

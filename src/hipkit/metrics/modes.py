@@ -1,4 +1,4 @@
-"""The two modes every hipkit metric offers (``shared/reference/metrics.md`` section 9).
+"""The two modes every hipkit metric offers (docs/FIDELITY.md, Metrics).
 
 ``"official"`` reproduces the published evaluation code, quirks included; ``"corrected"`` fixes the documented
 quirks. Each metric's docstring says what differs.

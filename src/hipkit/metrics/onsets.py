@@ -1,4 +1,4 @@
-"""Audio onsets and motion beats for BeatAlign / BeatConsistency (metrics.md sections 6-7), plus GAHR."""
+"""Audio onsets and motion beats for BeatAlign / BeatConsistency (BEAT's and EMAGE's ``alignment``), plus GAHR."""
 from __future__ import annotations
 
 import functools

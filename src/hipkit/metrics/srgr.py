@@ -1,4 +1,4 @@
-"""SRGR, semantic-relevant gesture recall (BEAT v1, metrics.md section 4)."""
+"""SRGR, semantic-relevant gesture recall (BEAT v1, ``utils/metric.py`` ``SRGR``)."""
 from __future__ import annotations
 
 import torch

@@ -1,5 +1,5 @@
 """Shared training loop of the baseline systems (CaMN, S2G, Trimodal, Habibie et al.): a reconstruction loss with an
-optional adversarial term that starts at a given epoch, BEAT-style (``camn_trainer.py``; baselines.md §1.5).
+optional adversarial term that starts at a given epoch, BEAT-style (BEAT's ``camn_trainer.py``).
 
 Subclasses implement ``forward(batch) -> {"pose": (B, T, 141), ...}`` and ``losses(batch, out) -> {"loss", ...}``
 (their own reconstruction terms) and, for a conditional discriminator, ``discriminator_condition(batch)``.

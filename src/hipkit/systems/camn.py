@@ -1,4 +1,4 @@
-"""CaMN, BEAT's Cascaded Motion Network (Liu et al., ECCV 2022; baselines.md §1), and "CaMN w. P" (HIP Tab. 4).
+"""CaMN, BEAT's Cascaded Motion Network (Liu et al., ECCV 2022; ``models/camn.py``), and "CaMN w. P" (HIP Tab. 4).
 
 Inputs: raw waveform (``WaveformEncoder`` -> 128), words (``TextEncoderTCN`` -> 128), ground-truth face
 blendshapes (``FaceEncoder`` -> 32), speaker (8) and emotion (8) embeddings, and BEAT's seed ``pre_seq`` (B, T, 142):
@@ -18,7 +18,7 @@ CaMN w. P (``pd`` and ``enhancer`` given; HIP's components): the frozen, pre-tra
 pseudo-labels, HIP's ``PeriodicEnhancer`` reads h and its periodic element (B, T, 141) is added to the merged pose;
 the loss adds ``parameter_weight`` * the enhancer's parameter loss (HIP eq. 11). The paper does not say how P is
 attached to CaMN: this reading (enhancer on the fused features, element summed into the output) is hipkit's
-(baselines.md §2, uncertain); parameter_weight 1 is HIP's weight, not tuned against CaMN's x500 reconstruction.
+(uncertain); parameter_weight 1 is HIP's weight, not tuned against CaMN's x500 reconstruction.
 
 Fidelity notes: MLP activations use ``mlp_slope`` 0.1 (after PantoMatrix #52; the released ``camn.bin`` may have
 been trained with the earlier LeakyReLU(True), slope 1.0 -- set ``mlp_slope: 1.0``); the word embedding starts random

@@ -5,7 +5,7 @@ width) -> face head Conv1d k1 -> blendshapes (B, T, F) and pose head Conv1d k1 -
 Loss: L1(pose) + ``face_weight`` * L1(face), + from ``adversarial_from_epoch`` an audio-conditioned GAN term
 (``ConvDiscriminator(condition_dim=audio_dim)`` judges the pose paired with the audio features).
 
-Known (baselines.md §3): audio only; one CNN jointly synthesises 3-D face (expression/jaw), body and hand motion,
+Known (Habibie et al.): audio only; one CNN jointly synthesises 3-D face (expression/jaw), body and hand motion,
 exploiting face-hand correlation; a GAN whose discriminator judges 3-D body motion paired with the audio; trained on
 > 33 h of in-the-wild video with monocular 3-D capture; it is also a face baseline in HIP Tab. 3 (so this system
 returns "face" and is scored with LAD/FAD). Not known / simplified: the audio features (believed MFCC-like; here the

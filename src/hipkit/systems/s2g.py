@@ -4,7 +4,7 @@ audio_features (B, T, D_a) -> audio encoder (2 x [Conv1d k3 -> BN -> LeakyReLU(0
 -> Conv1d k1 -> pose (B, T, 141). Loss: L1 on the normalised pose (+ ``adversarial_weight`` x the GAN term from
 ``adversarial_from_epoch`` on, ``BaselineSystem`` with a ``ConvDiscriminator``).
 
-What is known of the original (baselines.md §3): audio only, person-specific; log-mel spectrogram -> convolutional
+What is known of the original (its paper): audio only, person-specific; log-mel spectrogram -> convolutional
 audio encoder -> 1-D U-Net over time -> 2-D arm/hand keypoints (49 x 2) of in-the-wild video; L1 regression plus an
 adversarial loss from a temporal convolutional discriminator.
 Simplifications / not known: the input is whatever per-frame audio features the DataModule gives (hipkit's librosa

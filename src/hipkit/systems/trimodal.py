@@ -1,5 +1,5 @@
 """Trimodal: "Speech Gesture Generation from the Trimodal Context of Text, Audio, and Speaker Identity" (Yoon et al.,
-SIGGRAPH Asia 2020), a compact re-implementation on BEAT's encoders (baselines.md §3 and §1.7).
+SIGGRAPH Asia 2020), a compact re-implementation on BEAT's encoders (BEAT's configs).
 
 Generator: waveform -> CaMN's ``WaveformEncoder`` (B, T, audio_dim); words -> ``TextEncoderTCN`` (B, T, text_dim);
 speaker -> style embedding (``SpeakerEncoder`` -> Linear mu, Linear logvar; z = mu + eps * exp(logvar / 2) in
@@ -12,11 +12,11 @@ Loss: ``reconstruction_weight`` (500) * Huber(beta 0.1) + ``kld_weight`` (0.1) *
 only) generates a second output with the batch's speakers shuffled and takes
 -mean_b clamp(sum_{t,d} Huber(pose1, pose2) / (mean |z1 - z2| + 1e-5), min=-1000), with z detached.
 
-Known (baselines.md): inputs (raw audio, word-aligned fastText text through a TCN, speaker identity as a VAE-style
+Known (Yoon et al., BEAT): inputs (raw audio, word-aligned fastText text through a TCN, speaker identity as a VAE-style
 style embedding, 4 seed frames of a 34-frame clip), a multi-layer bidirectional GRU generator, a conv + GRU
 discriminator, the four losses and BEAT's weights (kld 0.1, div_reg 0.01, adv 0.5, no_adv 10, hidden 256).
 Not known / simplified: Yoon's own audio and text encoders are smaller (here BEAT's ``WavEncoder`` and
-``TextEncoderTCN``, as baselines.md's recipe says); the KLD is averaged over the elements and the diversity term
+``TextEncoderTCN``, as BEAT's config does); the KLD is averaged over the elements and the diversity term
 follows the published formula as recalled, not a read source (uncertain); the word embedding starts random
 (no fastText); the target is BEAT's 141 joint angles instead of Yoon's directional vectors.
 """

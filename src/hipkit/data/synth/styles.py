@@ -1,6 +1,6 @@
 """Per-speaker and per-emotion parameters of the embedded corpus.
 
-- ``SPEAKERS``: BEAT's four English benchmark speakers, id -> name (beat_format.md 1.3).
+- ``SPEAKERS``: BEAT's four English benchmark speakers, id -> name (docs/FORMATS.md 1.3).
 - ``EMOTIONS`` and ``emotion_of_take``: the emotion class of a take index exactly as BEAT assigns it (1.1);
   conversation takes are neutral.
 - ``SpeakerStyle``: voice (pitch, range, tempo, loudness, formant scale), body (size, dominant hand, idle sway

@@ -3,7 +3,7 @@
 ``plan_corpus(minutes)`` -> list of ``TakePlan``, one per file, for the speakers 2, 4, 6, 8.
 
 - Each speaker has a fixed pool of test, val and train takes (``_POOLS``), chosen under BEAT's 4-hour-speaker split
-  rule (beat_format.md 5.2, ``hipkit.data.splits.four_hour_split``) so that the test takes are first-of-block emotion
+  rule (docs/FORMATS.md 5.2, ``hipkit.data.splits.four_hour_split``) so that the test takes are first-of-block emotion
   takes / 1..8 / conversation 1, val takes last-of-block / 57..64 / conversation 12, train takes the rest.
 - Files are drawn from the pools in the slot order ``TVrrrrTrrVTrrrVTrr TTTT rVTrrrVTrrr`` (T test, V val, r train):
   with the default size (22 files per speaker) that is 8 test, 3 val, 11 train per speaker (the last four test

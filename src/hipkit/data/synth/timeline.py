@@ -27,7 +27,7 @@ import numpy as np
 from .lexicon import CONTENT_WORDS, FRICATIVE, FUNCTION_WORDS, KEYWORDS, NO_ONSET, PLOSIVE, SONORANT, LexWord
 from .styles import EmotionStyle, SpeakerStyle
 
-# Semantic TXT type codes (beat_format.md 4.4) and the score hipkit writes for each (assumed; BEAT's example
+# Semantic TXT type codes (docs/FORMATS.md 4.4) and the score hipkit writes for each (assumed; BEAT's example
 # line pairs 08_metaphoric_l with 0.8).
 SEMANTIC_SCORES = {"01_beat": 0.2, "02_deictic_l": 0.4, "03_deictic_m": 0.5, "04_deictic_h": 0.6,
                    "05_iconic_l": 0.6, "06_iconic_m": 0.7, "07_iconic_h": 0.8, "08_metaphoric_l": 0.8,
