@@ -1,4 +1,4 @@
-"""Writers of BEAT v1's annotation and media files (beat_format.md 4.1-4.4); every write is atomic.
+"""Writers of BEAT v1's annotation and media files (docs/FORMATS.md 4.1-4.4); every write is atomic.
 
 - ``write_face_json``: ``{"names": [...], "frames": [{"time": t, "weights": [...]}, ...]}``, times i / fps.
 - ``write_textgrid``: Praat long text format, one IntervalTier ``"words"`` (tier 0) whose intervals tile
