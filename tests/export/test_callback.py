@@ -3,7 +3,9 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+import lightning as L
 import torch
+from lightning.pytorch.loggers import CSVLogger, WandbLogger
 
 from hipkit.components.periodicity import PeriodicityDisentanglement
 from hipkit.data.normalization import NormStats
@@ -12,6 +14,7 @@ from hipkit.data.kinematics import joint_positions
 from hipkit.export.bvh_export import pose_motion
 from hipkit.export.callback import VideoLoggingCallback
 from hipkit.export.render import probe_video
+from wandb_records import offline_runs
 
 T, FPS = 16, 15
 
@@ -43,8 +46,8 @@ def _trainer(tmp_path, epoch, logger, sanity=False):
     stats = NormStats(torch.zeros(141), torch.full((141,), 2.0), torch.full((2,), 0.5), torch.ones(2), 0.0, 1.0, "x")
     datamodule = SimpleNamespace(stats=stats, face_names=["jawOpen", "eyeBlinkLeft"], pose_fps=FPS)
     return SimpleNamespace(current_epoch=epoch, global_step=7 * (epoch + 1), sanity_checking=sanity,
-                           is_global_zero=True, logger=logger, datamodule=datamodule, log_dir=str(tmp_path),
-                           default_root_dir=str(tmp_path))
+                           is_global_zero=True, loggers=[] if logger is None else [logger], datamodule=datamodule,
+                           log_dir=str(tmp_path), default_root_dir=str(tmp_path))
 
 
 def _batch():
@@ -92,45 +95,76 @@ def test_bad_arguments():
         VideoLoggingCallback(joint="Wrist")
 
 
-def test_inside_a_real_trainer(tmp_path):
-    import lightning as L
-    from lightning.pytorch.loggers import CSVLogger
+class TinySystem(L.LightningModule):
+    """A constant pose that learns one offset; with a frozen PD stage (``pd``) when ``with_pd``."""
 
+    def __init__(self, with_pd: bool = False):
+        super().__init__()
+        self.weight = torch.nn.Parameter(torch.zeros(()))
+        self.pd = FakeSystem(with_pd).pd
+        if self.pd is not None:
+            self.pd.requires_grad_(False)
+
+    def forward(self, batch):
+        return {"pose": self.weight + torch.zeros(batch["audio"].shape[0], T, 141)}
+
+    def training_step(self, batch, batch_idx):
+        loss = (self(batch)["pose"] - 1).pow(2).mean()
+        self.log("train/loss", loss)
+        return loss
+
+    def validation_step(self, batch, batch_idx):
+        return None
+
+    def configure_optimizers(self):
+        return torch.optim.SGD([self.weight], lr=0.1)
+
+
+class TinyData(L.LightningDataModule):
+    stats, face_names, pose_fps = _trainer(Path("."), 0, None).datamodule.stats, ["jawOpen", "x"], FPS
+
+    def train_dataloader(self):
+        return torch.utils.data.DataLoader([{"audio": clip} for clip in _batch()["audio"]], batch_size=2)
+
+    val_dataloader = train_dataloader
+
+
+def _fit(tmp_path, loggers, epochs=2, with_pd=False):
+    trainer = L.Trainer(max_epochs=epochs, logger=loggers, callbacks=[VideoLoggingCallback(every_n_epochs=2)],
+                        enable_progress_bar=False, enable_model_summary=False, enable_checkpointing=False,
+                        num_sanity_val_steps=1, log_every_n_steps=1, default_root_dir=str(tmp_path))
+    trainer.fit(TinySystem(with_pd), datamodule=TinyData())
+
+
+def test_inside_a_real_trainer(tmp_path):
     class MediaCSVLogger(CSVLogger, FakeLogger):
         def __init__(self, **kwargs):
             CSVLogger.__init__(self, **kwargs)
             FakeLogger.__init__(self)
 
-    class TinySystem(L.LightningModule):
-        def __init__(self):
-            super().__init__()
-            self.weight = torch.nn.Parameter(torch.zeros(()))
-
-        def forward(self, batch):
-            return {"pose": self.weight + torch.zeros(batch["audio"].shape[0], T, 141)}
-
-        def training_step(self, batch, batch_idx):
-            return (self(batch)["pose"] - 1).pow(2).mean()
-
-        def validation_step(self, batch, batch_idx):
-            return None
-
-        def configure_optimizers(self):
-            return torch.optim.SGD(self.parameters(), lr=0.1)
-
-    class TinyData(L.LightningDataModule):
-        stats, face_names, pose_fps = _trainer(tmp_path, 0, None).datamodule.stats, ["jawOpen", "x"], FPS
-
-        def train_dataloader(self):
-            return torch.utils.data.DataLoader([{"audio": clip} for clip in _batch()["audio"]], batch_size=2)
-
-        val_dataloader = train_dataloader
-
     logger = MediaCSVLogger(save_dir=str(tmp_path), name="run", version="")
-    trainer = L.Trainer(max_epochs=2, logger=logger, callbacks=[VideoLoggingCallback(every_n_epochs=2)],
-                        enable_progress_bar=False, enable_model_summary=False, enable_checkpointing=False,
-                        num_sanity_val_steps=1, default_root_dir=str(tmp_path))
-    trainer.fit(TinySystem(), datamodule=TinyData())
+    _fit(tmp_path, logger)
     assert [(key, Path(videos[0]).name) for key, videos, _, _ in logger.videos] == [("val/clip",
                                                                                      "val_clip_epoch0001.mp4")]
     assert probe_video(logger.videos[0][1][0]).frames == T
+
+
+def test_media_reach_wandb_after_a_csv_logger(tmp_path, monkeypatch):
+    """As in ``hipkit fit``: the CSV logger first (``trainer.logger``), wandb second, offline; read back by wandb."""
+    monkeypatch.setenv("WANDB_MODE", "offline")
+    monkeypatch.setenv("WANDB_SILENT", "true")
+    wandb_logger = WandbLogger(project="test", name="tiny", save_dir=str(tmp_path))
+    _fit(tmp_path, [CSVLogger(save_dir=str(tmp_path), name="run", version=""), wandb_logger], epochs=4,
+         with_pd=True)
+    wandb_logger.experiment.finish()
+    (run,) = offline_runs(tmp_path / "wandb")
+    assert run.run["display_name"] == "tiny" and run.rows_with("train/loss")
+    videos = run.rows_with("val/clip")
+    assert [row["trainer/global_step"] for row in videos] == [2, 4]  # epochs 1 and 3 of every_n_epochs=2
+    assert [video["_type"] for row in videos for video in row["val/clip"]["videos"]] == ["video-file"] * 2
+    (video,) = run.media(videos[-1]["val/clip"])
+    assert (probe_video(video).frames, probe_video(video).audio_codec) == (T, "aac")
+    for picture in ("val/clip/periodicity", "val/clip/manifold"):
+        rows = run.rows_with(picture)
+        assert [row["trainer/global_step"] for row in rows] == [2, 4]
+        assert rows[-1][picture]["_type"] == "images/separated" and run.media(rows[-1][picture])[0].is_file()

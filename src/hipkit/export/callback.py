@@ -7,8 +7,9 @@ the callback runs ``pl_module(batch)`` (a system's forward: ``{"pose": (B, T, 14
 kinematics (root rotation 0, root at the origin) and writes to ``<log_dir>/media/``:
 ``<name>_epoch<E>.mp4`` (``render_video``, with the clip's ``batch["audio"]``), the Fig. 2 split of ``joint``'s
 height and, when the system has a ``pd`` stage, the Fig. 7 PD phase manifold of the generated clip (its PD input).
-The files are logged with the logger's ``log_video`` / ``log_image`` (``WandbLogger``; no ``fps``: wandb ignores it
-for a file path and warns); loggers without ``log_video`` (CSV, TensorBoard) only get the files on disk.
+The files are logged to every logger of the trainer that has ``log_video`` / ``log_image`` (``WandbLogger``: the
+video as ``<key>``, the pictures as ``<key>/periodicity`` and ``<key>/manifold``, at the trainer's global step; no
+``fps``: wandb ignores it for a file path and warns); the others (CSV, TensorBoard) only get the files on disk.
 
 Audio is passed as the batch holds it (``render_video`` rescales a waveform whose peak exceeds 1). The PD of the
 Fig. 7 picture sees positions of the template's bone lengths, which differ from the data's unless
@@ -53,8 +54,9 @@ class VideoLoggingCallback(L.Callback):
         folder = Path(trainer.log_dir or trainer.default_root_dir) / "media"
         pd = getattr(pl_module, "pd", None)
         paths = self.render(out, batch, trainer.datamodule, folder, trainer.current_epoch, pd)
-        logger = trainer.logger
-        if logger is not None and hasattr(logger, "log_video"):
+        for logger in trainer.loggers:
+            if not hasattr(logger, "log_video"):
+                continue
             logger.log_video(self.key, [str(paths["video"])], step=trainer.global_step, format=["mp4"])
             for name in ("periodicity", "manifold"):
                 if name in paths:
