@@ -3,7 +3,8 @@ import json
 
 import pytest
 
-from hipkit.ablation.provenance import budget_text, read_budget, read_evaluator
+from hipkit.ablation.provenance import (Evaluator, budget_text, extra_stages, read_budget, read_evaluator,
+                                        same_budget, same_evaluator)
 
 
 def test_budget_is_the_gesture_trainer_limits_and_the_stages_block(tmp_path):
@@ -47,3 +48,20 @@ def test_an_unreadable_evaluator_is_reported_not_fatal(tmp_path):
     assert broken.identity.startswith("unreadable") and broken.label.startswith("unreadable evaluator.json")
     path.write_text(json.dumps({"fgd": {"stage": "fgd-00ff"}}))
     assert read_evaluator(tmp_path).label == "evaluator.json without a sha256"
+
+
+def test_budgets_compare_the_gesture_limits_and_the_stages_both_rows_train():
+    trainer = {"max_epochs": 40, "max_steps": -1, "max_time": None}
+    camn = {"trainer": trainer, "stages": {"fgd": {"max_epochs": 15}}}
+    hip = {"trainer": trainer, "stages": {"fgd": {"max_epochs": 15}, "pd": {"max_epochs": 30}}}
+    assert same_budget(camn, hip) and same_budget(hip, camn)  # HIP's PD stage is part of HIP
+    assert extra_stages(hip, camn) == {"pd": {"max_epochs": 30}} and extra_stages(camn, hip) == {}
+    assert not same_budget(camn, {**hip, "stages": {"fgd": {"max_epochs": 5}}})  # the shared stage differs
+    assert not same_budget(camn, {**camn, "trainer": {**trainer, "max_epochs": 20}})
+    assert not same_budget(camn, None) and same_budget(None, None)  # unknown only matches unknown
+
+
+def test_one_evaluator_means_one_identity_over_every_finished_run():
+    a, b, unknown = Evaluator((("fgd", "a"),), "a"), Evaluator((("fgd", "b"),), "b"), Evaluator(None, "unknown")
+    assert same_evaluator([a, None], [a, a]) and not same_evaluator([a, a], [a, b])
+    assert not same_evaluator([a], [unknown]) and not same_evaluator([a, b], [None])

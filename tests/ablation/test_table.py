@@ -63,12 +63,14 @@ def scored(run_dir: Path, fgd: list[float], files: list[str] = FILES) -> Path:
     return finish(run_dir, **{key.removeprefix("test/"): value for key, value in logged.items()})
 
 
-def configure(run_dir: Path, max_epochs: int = 40, fgd_epochs: int = 15, sha: str | None = SHA["a"]) -> Path:
-    """The run's resolved config (budget) and, unless ``sha`` is None, its evaluator.json (lightning_cli's form)."""
+def configure(run_dir: Path, max_epochs: int = 40, fgd_epochs: int = 15, sha: str | None = SHA["a"],
+              stages: str = "") -> Path:
+    """The run's resolved config (budget; ``stages``: more lines of its stages block) and, unless ``sha`` is None,
+    its evaluator.json (lightning_cli's form)."""
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "ablation_config.yaml").write_text(
         f"# lightning.pytorch==2.6.6\nseed_everything: 0\ntrainer:\n  max_epochs: {max_epochs}\n  max_steps: -1\n"
-        f"  max_time: null\n  log_every_n_steps: 5\nstages:\n  fgd: {{max_epochs: {fgd_epochs}}}\nmodel: {{}}\n")
+        f"  max_time: null\n  log_every_n_steps: 5\nstages:\n  fgd: {{max_epochs: {fgd_epochs}}}\n{stages}model: {{}}\n")
     if sha is not None:
         (run_dir / "evaluator.json").write_text(json.dumps(
             {"source": "stage", "stage": "fgd-0123456789abcdef", "key": "0123456789abcdef", "file": "weights.pt",
@@ -207,6 +209,16 @@ def test_a_stage_budget_difference_is_flagged_too(plan, tmp_path):
             "later": []}
     rows = {row.variant: row for row in collect(plan, dirs, failures={})}
     assert rows["face"].status == "ok; budget differs" and rows["broken"].status == "not run"
+
+
+def test_a_stage_of_the_rows_own_system_is_stated_not_flagged(plan, tmp_path):
+    runs = tmp_path / "runs"
+    dirs = {"ref": [configure(finish(runs / "ref", fgd=1.0, srgr=0.2))],
+            "face": [configure(finish(runs / "face", fgd=1.0, srgr=0.2), stages="  pd: {max_epochs: 30}\n")],
+            "broken": [], "later": []}
+    rows = collect(plan, dirs, failures={})
+    assert rows[1].status == "ok"
+    assert "- Stages of the rows' own systems beside those: `face` {pd: {max_epochs: 30}}." in markdown(plan, rows)
 
 
 def test_written_files_round_trip(plan, tmp_path):

@@ -17,6 +17,7 @@ from pathlib import Path
 
 from hipkit.ablation.bootstrap import PairedFiles, delta_test
 from hipkit.ablation.plan import Claim, Plan
+from hipkit.ablation.provenance import same_budget, same_evaluator
 from hipkit.ablation.stats import PValue
 
 IN_DIRECTION, AGAINST, NOT_RESOLVED = "resolved in the paper's direction", "resolved against the paper", "not resolved"
@@ -49,7 +50,7 @@ def judge(plan: Plan, rows: list, run_dirs: dict[str, list[Path]]) -> list[Verdi
             verdicts.append(Verdict(claim, None, paper_delta, None, NOT_RESOLVED, "a row has no finished run"))
             continue
         delta = cell.mean - base.mean
-        if row.budget != other.budget or _evaluators(row) != _evaluators(other):
+        if not same_budget(row.budget, other.budget) or not same_evaluator(row.evaluators, other.evaluators):
             verdicts.append(Verdict(claim, delta, paper_delta, None, NOT_RESOLVED, "other budget or evaluator"))
             continue
         against_dirs = run_dirs[claim.against]
@@ -60,10 +61,6 @@ def judge(plan: Plan, rows: list, run_dirs: dict[str, list[Path]]) -> list[Verdi
         else:
             verdicts.append(Verdict(claim, delta, paper_delta, test, IN_DIRECTION if delta * wanted > 0 else AGAINST))
     return verdicts
-
-
-def _evaluators(row) -> set:
-    return {e.identity for e in row.evaluators if e is not None}
 
 
 def _signed(value: float | None) -> str:

@@ -2,7 +2,9 @@
 
 - Budget: from the run's ``ablation_config.yaml`` (the variant's resolved config, written by the runner): the gesture
   stage's ``trainer.max_epochs``, ``trainer.max_steps``, ``trainer.max_time`` and the whole ``stages:`` block (the
-  trainer settings of every pre-trained stage). None when the run folder has no such file.
+  trainer settings of every pre-trained stage). None when the run folder has no such file. Two rows have the same
+  budget (``same_budget``) when their gesture-stage limits are equal and so are the settings of every stage both
+  train; a stage only one row's system has (HIP's PD beside CaMN, say) is part of that system, stated in the caption.
 - Evaluator: from the run's ``evaluator.json`` (written by ``hipkit fit|test``): the SHA-256 of the FGD autoencoder
   that scored it (``weights_sha256``, else ``sha256``, else ``file_sha256``), either as one flat record or as
   ``{name: record}``. Read defensively: a missing file is an unknown evaluator, an unreadable one is reported as such.
@@ -41,8 +43,34 @@ def read_budget(run_dir: Path) -> dict | None:
     return {"trainer": {key: trainer.get(key) for key in BUDGET_KEYS}, "stages": stages}
 
 
+def same_budget(a: dict | None, b: dict | None) -> bool:
+    """Equal gesture-stage limits and equal settings of every stage both budgets name (None: unknown)."""
+    if a is None or b is None:
+        return a is b
+    stages_a, stages_b = a.get("stages") or {}, b.get("stages") or {}
+    rest_a, rest_b = ({k: v for k, v in budget.items() if k != "stages"} for budget in (a, b))
+    return rest_a == rest_b and all(stages_a[name] == stages_b[name] for name in stages_a.keys() & stages_b.keys())
+
+
+def extra_stages(budget: dict | None, reference: dict | None) -> dict:
+    """The stages of ``budget`` that ``reference`` does not train: {stage: settings}."""
+    if budget is None:
+        return {}
+    known = (reference or {}).get("stages") or {}
+    return {name: value for name, value in (budget.get("stages") or {}).items() if name not in known}
+
+
+def same_evaluator(a: list[Evaluator | None], b: list[Evaluator | None]) -> bool:
+    """Whether every finished run of both rows (None: not finished) was scored by one and the same evaluator."""
+    return len({e.identity for e in [*a, *b] if e is not None}) <= 1
+
+
 def _flow(value: object) -> str:
     return yaml.safe_dump(value, default_flow_style=True, sort_keys=False, width=10_000).strip()
+
+
+def stages_text(stages: dict) -> str:
+    return _flow(stages)
 
 
 def budget_text(budget: dict | None) -> str:

@@ -20,7 +20,8 @@ from pathlib import Path
 from hipkit.ablation import claims, stats
 from hipkit.ablation.bootstrap import PairedFiles, delta_test
 from hipkit.ablation.plan import Plan
-from hipkit.ablation.provenance import Evaluator, budget_text, read_budget, read_evaluator
+from hipkit.ablation.provenance import (Evaluator, budget_text, extra_stages, read_budget, read_evaluator,
+                                        same_budget, same_evaluator, stages_text)
 from hipkit.ablation.stats import BOOTSTRAP, WELCH, PValue
 from hipkit.atomic import atomic_path, atomic_write_text
 
@@ -109,9 +110,8 @@ def collect(plan: Plan, run_dirs: dict[str, list[Path]], failures: dict[str, int
         if row is reference:
             continue
         if row.finished and reference.finished:
-            row.budget_differs = row.budget != reference.budget
-            row.evaluator_differs = any(a is not None and b is not None and a.identity != b.identity
-                                        for a, b in zip(row.evaluators, reference.evaluators))
+            row.budget_differs = not same_budget(row.budget, reference.budget)
+            row.evaluator_differs = not same_evaluator(row.evaluators, reference.evaluators)
             row.status += "; budget differs" * row.budget_differs + "; evaluator differs" * row.evaluator_differs
         dirs = run_dirs[row.variant]
         for metric in plan.metrics:
@@ -163,6 +163,9 @@ def _provenance(reference: Row, rows: list[Row]) -> list[str]:
     evaluator = " / ".join(dict.fromkeys(e.label for e in reference.evaluators if e is not None))
     lines = [f"- Budget of `{reference.variant}`: {budget_text(reference.budget)}.",
              f"- Evaluator of `{reference.variant}`: {evaluator}."]
+    if more := {r.variant: stages for r in rows if (stages := extra_stages(r.budget, reference.budget))}:
+        lines.append("- Stages of the rows' own systems beside those: " + "; ".join(
+            f"`{variant}` {stages_text(stages)}" for variant, stages in more.items()) + ".")
     if other := [r for r in rows if r.budget_differs]:
         lines.append("- **Other budget**: " + "; ".join(f"`{r.variant}` {budget_text(r.budget)}" for r in other) + ".")
     if other := [r for r in rows if r.evaluator_differs]:
