@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 from hipkit.ablation.plan import PlanError, load_plan
+from hipkit.ablation.reuse import KEY_FILE, run_key
 from hipkit.ablation.runner import CONFIG_FILE, ablate, child_env, fit_command, recipe_seed, run_names, stale_runs
 
 TESTS = Path(__file__).resolve().parents[1]
@@ -181,3 +182,30 @@ def test_parallel_jobs_run_every_variant_once(tmp_path, toy_env, capsys):
     assert rows["base"]["metrics"]["Score"]["mean"] == 1.0 and rows["more"]["metrics"]["Score"]["mean"] == 3.5
     with pytest.raises(ValueError, match="jobs must be >= 1"):
         ablate(write_plan(tmp_path, TWO.format(marker="x")), runs=runs, jobs=0)
+
+
+def test_run_key_ignores_the_run_name_and_version_header_not_the_seed_or_threads():
+    config = "# lightning.pytorch==2.6\nseed_everything: 0\nlevel: 1.0\nrun_name: {}\n"
+    key = run_key(config.format("table4/camn"), None, 0, 1)
+    assert key == run_key(config.format("table1/camn").replace("2.6", "2.7"), 0, 0, 1)  # seed 0 = the recipe's
+    assert key != run_key(config.format("table1/camn"), 1, 0, 1) and key != run_key(config.format("x"), 0, 0, None)
+    assert key != run_key(config.format("x").replace("1.0", "1.5"), 0, 0, 1)
+
+
+def test_a_run_another_plan_made_is_reused_not_retrained(tmp_path, toy_env, capsys):
+    runs, one, two = tmp_path / "runs", tmp_path / "one", tmp_path / "two"
+    one.mkdir(), two.mkdir()
+    ablate(write_plan(one, TWO.format(marker="x")).rename(one / "first.yaml"), only=["more"], runs=runs)
+    second = write_plan(two, TWO.format(marker="x") + "  - {name: less, set: {model.init_args.level: 0.5}}\n")
+    ablate(second.rename(two / "second.yaml"), only=["more", "less"], runs=runs)
+    out = capsys.readouterr().out
+    made, reused = runs / "first" / "more", runs / "second" / "more"
+    assert f"[ablate 1/2] second/more: same config and seed as {made}, its results reused" in out
+    assert "[ablate 2/2] second/less: running" in out
+    assert not (reused / "log.txt").exists() and json.loads((reused / KEY_FILE).read_text())["reused_from"] == str(made)
+    assert (reused / "test_metrics.json").read_bytes() == (made / "test_metrics.json").read_bytes()
+    rows = {r["variant"]: r for r in json.loads((runs / "second" / "results.json").read_text())["rows"]}
+    assert rows["more"]["metrics"]["Score"]["mean"] == 3.5 and rows["less"]["metrics"]["Score"]["mean"] == 0.5
+
+    ablate(write_plan(tmp_path, TWO.format(marker="x")), only=["more"], runs=runs, reuse_runs=False)
+    assert "[ablate 1/1] toy/more: running" in capsys.readouterr().out

@@ -8,6 +8,9 @@ write and print the results table.
   while its pre-trained stages stay the recipe's, shared by every seed; with one seed the recipe's own seed is kept).
   The child's output goes to ``log.txt`` there. ``--jobs N`` trains N runs at a time (each with cpu_count / N
   threads), after the first run alone.
+- A run that another plan in the same runs folder already made (same resolved config, seed and thread limit, e.g.
+  Table 1's ``camn`` and Table 4's ``camn`` seed 0) is reused, not retrained (``hipkit.ablation.reuse``;
+  ``--reuse_runs false`` trains it anyway).
 - Resumable: a run with ``test_metrics.json`` is skipped; an interrupted one resumes from its ``last.ckpt`` (done by
   ``hipkit fit``); a failed one is reported (exit code, tail of its log) and the others still run.
 - Each run folder keeps the variant's resolved config as checked (``ablation_config.yaml``); if the plan or a recipe
@@ -32,6 +35,7 @@ import yaml
 
 from hipkit.ablation.claims import judge
 from hipkit.ablation.plan import Plan, PlanError, Variant, load_plan
+from hipkit.ablation.reuse import find_twin, reuse, run_key, write_key
 from hipkit.ablation.table import METRICS_FILE, Row, collect, flat_rows, write_results
 from hipkit.atomic import atomic_write_text
 from hipkit.runs import runs_root
@@ -155,7 +159,7 @@ def _select(plan: Plan, only: list[str] | None) -> list[Variant]:
 
 
 def ablate(plan: Path, dry_run: bool = False, only: list[str] | None = None, seeds: int = 1,
-           runs: Path | None = None, jobs: int = 1) -> Path:
+           runs: Path | None = None, jobs: int = 1, reuse_runs: bool = True) -> Path:
     """Run the variants of an ablation plan and write ``<runs>/<plan>/results.{md,csv,json}``.
 
     Args:
@@ -167,6 +171,7 @@ def ablate(plan: Path, dry_run: bool = False, only: list[str] | None = None, see
         jobs: runs trained at the same time, each limited to cpu_count / jobs threads (also the first run, which
             goes alone); a stage two runs need is trained once (``hipkit.stages``). Threads change float
             summation order, so a table is reproducible at an unchanged ``jobs`` and machine.
+        reuse_runs: take the results of a finished run of another plan with the same config and seed.
 
     Returns the plan's results folder. Exits with an error (after writing the table) if any variant failed.
     """
@@ -197,8 +202,14 @@ def ablate(plan: Path, dry_run: bool = False, only: list[str] | None = None, see
         if (run_dir / METRICS_FILE).is_file():
             print(f"{step}: finished before, skipped", flush=True)
             return
-        print(f"{step}: running (log: {run_dir / LOG_FILE})", flush=True)
         atomic_write_text(run_dir / CONFIG_FILE, configs[variant.name])
+        key = run_key(configs[variant.name], seed, recipe_seed(configs[variant.name]), threads)
+        if reuse_runs and (twin := find_twin(root, key, run_dir)):
+            reuse(twin, run_dir, key)
+            print(f"{step}: same config and seed as {twin}, its results reused", flush=True)
+            return
+        write_key(run_dir, key)
+        print(f"{step}: running (log: {run_dir / LOG_FILE})", flush=True)
         start = time.perf_counter()
         command = fit_command(plan, variant, name, seed, recipe_seed(configs[variant.name]))
         code = run_variant(command, child_env(plan, variant, root, threads), run_dir)
