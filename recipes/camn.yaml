@@ -2,13 +2,12 @@
 # reconstruction loss only (BEAT's no_adv_epoch 200 > its 100 epochs). For the author-stated recipe (PantoMatrix #14)
 # set model.init_args.adversarial_from_epoch: 40 (with 100 epochs) and keep the discriminator below.
 # hipkit fit --config recipes/camn.yaml trains the FGD stage (shared with every recipe), then CaMN, then tests.
-# CPU sizes: BiLSTMs hidden 128 x 2 layers, text TCN width 128, waveform encoder width 8 (BEAT: 256 x 4, 256, 32)
-# and 2 epochs of 12 steps: an epoch (12 steps + validation) took 2.5 min on 2 CPU cores shared with other jobs
-# (load ~7), so training fits in about 5 minutes on the embedded corpus; this is a smoke-level CaMN, far from
-# converged. For BEAT use the class defaults, vocab_size 5793, batch_size 256 and 100 epochs.
+# CPU sizes: BiLSTMs hidden 128 x 2 layers, text TCN width 128, waveform encoder width 8 (BEAT: 256 x 4, 256, 32);
+# 40 epochs, the gesture-stage budget every row of the tables trains under (hip_full.yaml's). For BEAT use the class
+# defaults, vocab_size 5793, batch_size 256 and 100 epochs.
 seed_everything: 0
 trainer:
-  max_epochs: 2
+  max_epochs: 40
   log_every_n_steps: 5
 stages:
   fgd: {max_epochs: 15, log_every_n_steps: 5}

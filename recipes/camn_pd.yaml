@@ -1,10 +1,10 @@
 # CaMN w. P (HIP Tab. 4): recipes/camn.yaml plus HIP's periodicity disentanglement module (PD, frozen, pre-trained
 # as a stage) and periodic enhancer on CaMN's fused features h (446-d: the width does not depend on the LSTM sizes).
 # The PD block and its stage settings are identical to
-# recipes/hip_full.yaml's, so the stage cache (runs/.stages) trains the PD once for both.
+# recipes/hip_full.yaml's, so the stage cache (runs/.stages) trains the PD once for both. 40 epochs, as camn.yaml.
 seed_everything: 0
 trainer:
-  max_epochs: 2
+  max_epochs: 40
   log_every_n_steps: 5
 stages:
   fgd: {max_epochs: 15, log_every_n_steps: 5}

@@ -1,9 +1,10 @@
 # Habibie et al. 2021 (HIP Tab. 1 and Tab. 3): audio features -> shared temporal CNN -> face blendshapes and 141 pose,
 # L1 losses + an audio-conditioned adversarial term from epoch adversarial_from_epoch (null = reconstruction only).
-# Sizes are for about 5 minutes on 2 CPU cores on the embedded corpus; the original's widths are not known.
+# 40 epochs, the gesture-stage budget every row of the tables trains under (hip_full.yaml's); the original's
+# widths are not known.
 seed_everything: 0
 trainer:
-  max_epochs: 20
+  max_epochs: 40
   log_every_n_steps: 5
 stages:
   fgd: {max_epochs: 15, log_every_n_steps: 5}

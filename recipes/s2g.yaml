@@ -1,9 +1,9 @@
 # S2G (Ginosar et al. 2019; HIP Tab. 1): audio features -> conv encoder -> 1-D U-Net -> 141, L1 loss.
 # The original's adversarial term: set model.init_args.adversarial_from_epoch (e.g. 0) to train with the
-# discriminator below. Sizes are for about 5 minutes on 2 CPU cores on the embedded corpus.
+# discriminator below. 40 epochs, the gesture-stage budget every row of the tables trains under (hip_full.yaml's).
 seed_everything: 0
 trainer:
-  max_epochs: 20
+  max_epochs: 40
   log_every_n_steps: 5
 stages:
   fgd: {max_epochs: 15, log_every_n_steps: 5}
