@@ -36,7 +36,8 @@ class OfflineRun:
 
 def offline_runs(folder: Path) -> list[OfflineRun]:
     """Every offline run under ``folder``, in the order they were started."""
-    return [read_run(path) for path in sorted(folder.glob("**/offline-run-*/run-*.wandb"))]
+    runs = [read_run(path) for path in folder.glob("**/offline-run-*/run-*.wandb")]
+    return sorted(runs, key=lambda run: run.run["start_time"])  # folder names have whole seconds only
 
 
 def read_run(path: Path) -> OfflineRun:

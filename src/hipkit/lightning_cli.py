@@ -34,6 +34,9 @@ from __future__ import annotations
 import hashlib
 import json
 import time
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -44,7 +47,7 @@ from jsonargparse import ArgumentParser
 from lightning.pytorch.callbacks import Callback, ModelCheckpoint
 from lightning.pytorch.cli import LightningArgumentParser, LightningCLI
 
-from hipkit import runs, stages
+from hipkit import runs, stages, wandb_runs
 from hipkit.atomic import atomic_write_text
 from hipkit.registry import load_plugins
 from hipkit.systems import file_states
@@ -95,6 +98,23 @@ def weights_sha256(module: torch.nn.Module) -> str:
     return digest.hexdigest()
 
 
+@contextmanager
+def _frozen_stages_expected(model: L.LightningModule) -> Iterator[None]:
+    """Lightning warns when fit starts with modules in eval mode; when they are exactly the frozen stages' modules,
+    say once that this is expected and drop that one warning."""
+    system_stages = model.stages() if isinstance(model, System) else {}
+    frozen = {id(m) for stage in system_stages.values() for m in stage.modules() if not m.training}
+    evaluating = {id(m) for _, m in model.named_modules() if not m.training}
+    if not frozen or frozen != evaluating:
+        yield
+        return
+    print(f"[fit] the frozen stages ({', '.join(system_stages)}) stay in eval mode ({len(frozen)} modules): expected, "
+          "so Lightning's warning about modules in eval mode at the start of training is not shown", flush=True)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=f"Found {len(frozen)} module\\(s\\) in eval mode at the start")
+        yield
+
+
 class HipkitCLI(LightningCLI):
     def __init__(self, args: Any = None, run: bool = True, **kwargs: Any) -> None:
         self._evaluator_source: dict | None = None  # evaluator.json's source, stage, key and file (set by the run)
@@ -138,7 +158,7 @@ class HipkitCLI(LightningCLI):
     def _instantiate_trainer(self, config: dict[str, Any], callbacks: list[Callback]) -> L.Trainer:
         name = self.run_name
         if config.get("logger") in (None, True):
-            config["logger"] = runs.run_loggers(name)
+            config["logger"] = runs.run_loggers(name, wandb_runs.group(name), wandb_runs.job_type(self.subcommand))
         if config.get("default_root_dir") is None:
             config["default_root_dir"] = str(runs.run_dir(name))
         user_callbacks = config.get("callbacks") or []
@@ -168,9 +188,14 @@ class HipkitCLI(LightningCLI):
 
     # -- subcommands -----------------------------------------------------------------------------------
     def prepare_stages(self) -> None:
-        """Train or load every stage of the system, then freeze them; note where the FGD evaluator came from."""
+        """Train or load every stage of the system, then freeze them; note where the FGD evaluator came from.
+
+        With a wandb logger, a stage trained here logs to a run of its own in the run's group, and the run's config
+        gets ``stages``: each stage's folder and ``stage.json`` (``hipkit.wandb_runs``).
+        """
         if not isinstance(self.model, System):
             return
+        parent, links = wandb_runs.find_wandb(self.trainer.loggers), {}
         section = self._section()
         data_config = _plain(section["data"])
         encoder = getattr(self.datamodule, "audio_encoder", None)
@@ -190,11 +215,17 @@ class HipkitCLI(LightningCLI):
             settings.pop("seed", None)  # the stage's, not a Trainer argument
             trainer_kwargs = {**DEFAULT_STAGE_TRAINER, **settings}
             key = stages.stage_key(component_config, data_config, trainer_kwargs, seed)
+            wandb_run = None if parent is None else partial(
+                wandb_runs.stage_logger, parent, f"{self.run_name}/{name}", wandb_runs.group(self.run_name),
+                {"stage": name, "key": key, "seed": seed, "stage_trainer": trainer_kwargs})
             folder = stages.ensure_stage(name, component, partial(_instantiate, type(component), component_config),
-                                         self.datamodule, key, trainer_kwargs, seed)
+                                         self.datamodule, key, trainer_kwargs, seed, wandb_run=wandb_run)
+            links[name] = {"folder": folder.name, **stages.finished_stage(folder)}
             if name == EVALUATOR_STAGE:
                 self._evaluator_source = {"source": "stage", "stage": folder.name, "key": key,
                                           "file": folder / "weights.pt"}
+        if parent is not None and links:
+            wandb_runs.link_stages(parent, links)
         self.model.freeze_stages()
 
     def fit(self, model: L.LightningModule, datamodule: L.LightningDataModule | None = None,
@@ -206,7 +237,8 @@ class HipkitCLI(LightningCLI):
         print(f"[fit] {type(model).__name__} -> {runs.run_dir(self.run_name)}", flush=True)
         start = time.perf_counter()
         self._seed_run()
-        self.trainer.fit(model, datamodule=datamodule, ckpt_path=ckpt_path, **kwargs)
+        with _frozen_stages_expected(model):
+            self.trainer.fit(model, datamodule=datamodule, ckpt_path=ckpt_path, **kwargs)
         print(f"[fit] {type(model).__name__} done in {time.perf_counter() - start:.1f} s", flush=True)
         if type(model).test_step is not L.LightningModule.test_step:
             self._seed_run()

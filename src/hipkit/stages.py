@@ -7,6 +7,10 @@ A stage lives in ``<cache>/<name>-<key>/``: ``last.ckpt`` while it trains (so a 
 parallel (``hipkit ablate --jobs``) take an exclusive lock on ``<cache>/.locks/<name>-<key>`` while they train or load a stage,
 so a stage two runs need is trained once and reused by the other.
 
+A run that logs to wandb gives ``ensure_stage`` a ``wandb_run`` factory: a stage it trains then logs to a wandb
+run of its own (``hipkit.wandb_runs``), finished when the stage is, and ``stage.json`` keeps that run's id
+(``wandb_run``; null when the stage was trained without wandb).
+
 A stage's weights are a function of its key alone: it trains a fresh component, built right after every random
 generator was seeded with the stage's seed, so neither the rest of the system (built before it, in an order that
 depends on the system's config) nor what the process trained before changes it. A stage's Trainer leaves torch's
@@ -24,6 +28,7 @@ from pathlib import Path
 
 import lightning as L
 import torch
+from lightning.pytorch.loggers import WandbLogger
 
 from hipkit.atomic import atomic_path, atomic_write_text
 from hipkit.csv_logger import AppendingCSVLogger
@@ -63,18 +68,19 @@ def _torch_flags_kept() -> Iterator[None]:
 
 def ensure_stage(name: str, component: L.LightningModule, build: Callable[[], L.LightningModule],
                  datamodule: L.LightningDataModule, key: str, trainer_kwargs: dict, seed: int | None,
-                 cache: Path | None = None) -> Path:
+                 cache: Path | None = None, wandb_run: Callable[[], WandbLogger] | None = None) -> Path:
     """Load the finished stage ``name`` into ``component``, training it first if the cache lacks it.
 
     Training seeds every random generator with ``seed`` (None: left as it is), trains ``build()`` (a new, untrained
     component of ``component``'s config) and copies its weights into ``component``. The cache defaults to
-    ``<runs>/.stages``, shared by every run and ablation variant.
+    ``<runs>/.stages``, shared by every run and ablation variant. ``wandb_run`` makes the logger of the stage's own
+    wandb run, called only if the stage is trained (and its settings name no ``logger``).
     """
     folder = (cache or runs_root() / ".stages") / f"{name}-{key}"
     locks = folder.parent / ".locks"  # outside the stage folder, which Lightning wants empty before it trains
     locks.mkdir(parents=True, exist_ok=True)
     with _exclusive(locks / folder.name):  # a concurrent run needing it waits, then reuses it
-        return _train_or_load(name, component, build, datamodule, folder, key, trainer_kwargs, seed)
+        return _train_or_load(name, component, build, datamodule, folder, key, trainer_kwargs, seed, wandb_run)
 
 
 @contextmanager
@@ -90,7 +96,7 @@ def _exclusive(lock: Path) -> Iterator[None]:
 
 def _train_or_load(name: str, component: L.LightningModule, build: Callable[[], L.LightningModule],
                    datamodule: L.LightningDataModule, folder: Path, key: str, trainer_kwargs: dict,
-                   seed: int | None) -> Path:
+                   seed: int | None, wandb_run: Callable[[], WandbLogger] | None) -> Path:
     weights = folder / "weights.pt"
     if (folder / "stage.json").is_file():
         component.load_state_dict(torch.load(weights, map_location="cpu", weights_only=True))
@@ -103,20 +109,39 @@ def _train_or_load(name: str, component: L.LightningModule, build: Callable[[], 
     if seed is not None:
         L.seed_everything(seed, workers=True, verbose=False)
     learner = build()
+    run = wandb_run() if wandb_run is not None and "logger" not in trainer_kwargs else None
+    loggers = [AppendingCSVLogger(save_dir=str(folder), name="", version=""), *([run] if run else [])]
     with _torch_flags_kept():
         trainer = L.Trainer(
-            **{"logger": AppendingCSVLogger(save_dir=str(folder), name="", version=""), "enable_model_summary": False,
-               **trainer_kwargs},
+            **{"logger": loggers, "enable_model_summary": False, **trainer_kwargs},
             default_root_dir=str(folder),
             callbacks=[resumable_checkpoint(folder)],
         )
-        trainer.fit(learner, datamodule=datamodule, ckpt_path=str(resume) if resume.is_file() else None)
+        try:
+            trainer.fit(learner, datamodule=datamodule, ckpt_path=str(resume) if resume.is_file() else None)
+        finally:
+            run_id = _finish(run)
     component.load_state_dict(learner.state_dict())
     if trainer.is_global_zero:
         with atomic_path(weights) as temp:
             torch.save(learner.state_dict(), temp)
         seconds = time.perf_counter() - start
         atomic_write_text(folder / "stage.json", json.dumps({"name": name, "key": key, "seed": seed,
-                                                            "seconds": seconds}))
+                                                            "seconds": seconds, "wandb_run": run_id}))
         print(f"[stage {name}] done in {seconds:.1f} s", flush=True)
     return folder
+
+
+def _finish(run: WandbLogger | None) -> str | None:
+    """Finish a stage's wandb run if it was started; its id (None: no run, or a disabled one)."""
+    if run is None or run.version is None:  # no experiment was created
+        return None
+    experiment = run.experiment
+    run_id = None if experiment.disabled else experiment.id
+    experiment.finish()
+    return run_id
+
+
+def finished_stage(folder: Path) -> dict:
+    """The ``stage.json`` of a finished stage: name, key, seed, seconds and ``wandb_run`` (its run id or null)."""
+    return json.loads((folder / "stage.json").read_text())

@@ -78,6 +78,11 @@ def _check(positions, parents, fps, face, face_names) -> None:
                          f"{face.shape} and {None if face_names is None else len(face_names)} names")
 
 
+def shown_curves(face_names: Sequence[str], curves: Sequence[str] = MAIN_BLENDSHAPES) -> list[str]:
+    """The blendshapes of ``curves`` that ``face_names`` holds; if none, its first four names."""
+    return [n for n in curves if n in face_names] or list(face_names[:4])
+
+
 def render_video(
     path: str | os.PathLike,
     positions: np.ndarray,
@@ -110,7 +115,7 @@ def render_video(
     body = figure.add_axes(panel)
     if face is not None:
         chart = figure.add_axes((0.57, 0.12, 0.41, 0.8))
-        shown = [n for n in curves if n in face_names] or list(face_names[:4])
+        shown = shown_curves(face_names, curves)
         time = np.arange(len(face)) / fps
         for name in shown:
             chart.plot(time, face[:, list(face_names).index(name)], label=name, linewidth=1.2)
