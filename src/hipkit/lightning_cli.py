@@ -3,7 +3,10 @@
 - Every plugin is imported before the parser is built, so recipes may use short class names.
 - A run writes into ``runs/<run_name>/`` (``run_name`` defaults to the recipe file's stem).
 - ``fit`` first trains or reuses the system's stages (``System.stages()``), resumes from ``last.ckpt`` when
-  the run folder has one, and tests the model at the end, printing the metrics.
+  the run folder has one (or the newest intact checkpoint if it is corrupt; ``hipkit.resume``: weights, optimisers
+  and the random generators, so a resumed run takes the uninterrupted run's steps), and tests the model at the
+  end, printing the metrics. A command that fails before its run folder holds a checkpoint removes the folder
+  when it created it.
 - Reproducible by default: Lightning's ``trainer.deterministic`` is True for the system and for every stage (a recipe
   may set ``trainer.deterministic`` or ``stages.<name>.deterministic`` to ``false`` or ``"warn"``). Every random
   generator is re-seeded with the run's ``seed_everything`` right before the system's ``fit`` and ``test``, so a
@@ -33,6 +36,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import shutil
 import time
 import warnings
 from collections.abc import Iterator
@@ -50,6 +54,7 @@ from lightning.pytorch.cli import LightningArgumentParser, LightningCLI
 from hipkit import runs, stages, wandb_runs
 from hipkit.atomic import atomic_write_text
 from hipkit.registry import load_plugins
+from hipkit.resume import RandomState, resume_checkpoint
 from hipkit.systems import file_states
 from hipkit.systems.base import System
 
@@ -118,6 +123,7 @@ def _frozen_stages_expected(model: L.LightningModule) -> Iterator[None]:
 class HipkitCLI(LightningCLI):
     def __init__(self, args: Any = None, run: bool = True, **kwargs: Any) -> None:
         self._evaluator_source: dict | None = None  # evaluator.json's source, stage, key and file (set by the run)
+        self._created_run_dir = False  # this command made runs/<name>/ (removed again if it fails before a checkpoint)
         load_plugins()
         super().__init__(
             model_class=L.LightningModule,
@@ -157,6 +163,7 @@ class HipkitCLI(LightningCLI):
 
     def _instantiate_trainer(self, config: dict[str, Any], callbacks: list[Callback]) -> L.Trainer:
         name = self.run_name
+        self._created_run_dir = not runs.run_dir(name).exists()
         if config.get("logger") in (None, True):
             config["logger"] = runs.run_loggers(name, wandb_runs.group(name), wandb_runs.job_type(self.subcommand))
         if config.get("default_root_dir") is None:
@@ -164,7 +171,16 @@ class HipkitCLI(LightningCLI):
         user_callbacks = config.get("callbacks") or []
         if not any(isinstance(c, ModelCheckpoint) for c in [*user_callbacks, *callbacks]):
             callbacks = [*callbacks, runs.run_checkpoint(name)]
-        return super()._instantiate_trainer(config, callbacks)
+        return super()._instantiate_trainer(config, [*callbacks, RandomState()])
+
+    def _run_subcommand(self, subcommand: str) -> None:
+        try:
+            super()._run_subcommand(subcommand)
+        except BaseException:
+            folder = runs.run_dir(self.run_name)
+            if self._created_run_dir and not any(folder.glob("checkpoints/*.ckpt")):
+                shutil.rmtree(folder, ignore_errors=True)
+            raise
 
     def _seed_run(self) -> None:
         """Re-seed every random generator with the run's seed (unless ``seed_everything`` is false)."""
@@ -231,7 +247,7 @@ class HipkitCLI(LightningCLI):
     def fit(self, model: L.LightningModule, datamodule: L.LightningDataModule | None = None,
             ckpt_path: str | None = None, **kwargs: Any) -> None:
         self.prepare_stages()
-        if ckpt_path is None and (last := runs.last_checkpoint(self.run_name)) is not None:
+        if ckpt_path is None and (last := resume_checkpoint(runs.run_dir(self.run_name) / "checkpoints")) is not None:
             print(f"[fit] resuming from {last}", flush=True)
             ckpt_path = str(last)
         print(f"[fit] {type(model).__name__} -> {runs.run_dir(self.run_name)}", flush=True)

@@ -46,8 +46,3 @@ def resumable_checkpoint(folder: Path) -> ModelCheckpoint:
 
 def run_checkpoint(name: str) -> ModelCheckpoint:
     return resumable_checkpoint(run_dir(name) / "checkpoints")
-
-
-def last_checkpoint(name: str) -> Path | None:
-    path = run_dir(name) / "checkpoints" / "last.ckpt"
-    return path if path.is_file() else None
