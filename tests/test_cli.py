@@ -38,3 +38,55 @@ def test_function_results_with_paths_print_as_json(capsys, monkeypatch, tmp_path
     monkeypatch.setitem(__import__("sys").modules, "fake_module", types.SimpleNamespace(fake=fake))
     main(["fake", "--out", "y.bvh"])
     assert json.loads(capsys.readouterr().out) == {"bvh": str(tmp_path / "y.bvh")}
+
+
+def fails(argv: list[str], capsys) -> str:
+    """The message of a command that must fail as a user error: exit code 1, at most 3 lines, no traceback."""
+    with pytest.raises(SystemExit) as stop:
+        main(argv)
+    message = str(stop.value)
+    assert isinstance(stop.value.code, str), stop.value.code  # sys.exit(message): exit code 1
+    assert len(message.splitlines()) <= 2 and "Traceback" not in message, message
+    assert "usage:" not in capsys.readouterr().err
+    return message
+
+
+def toy_recipe(tmp_path, text: str) -> str:
+    path = tmp_path / "recipe.yaml"
+    path.write_text(text)
+    return str(path)
+
+
+def test_recipe_errors_are_one_line_naming_the_file_and_key(tmp_path, capsys):
+    message = fails(["fit", "--config", toy_recipe(tmp_path, "model:\n  class_path: HIPP\n")], capsys)
+    assert message.startswith("hipkit fit: class_path of model: unknown systems 'HIPP'. Valid names (closest first): "
+                              "HIP, "), message
+    message = fails(["fit", "--config", toy_recipe(tmp_path, "trainer:\n  max_epochs: 2\n  max_epoch: 3\n")], capsys)
+    assert message.startswith("hipkit fit: ") and "max_epoch" in message
+    broken = "trainer:\n  max_epochs: 2\nmodel:\n  class_path: HIP\n   init_args: {}\n"
+    message = fails(["fit", "--config", toy_recipe(tmp_path, broken)], capsys)
+    assert message.startswith(f"hipkit fit: {tmp_path / 'recipe.yaml'}, line 5, column 13: YAML syntax error"), message
+    assert "hipkit fit: nope.yaml: config file not found" in fails(["fit", "--config", "nope.yaml"], capsys)
+
+
+def test_debug_shows_the_traceback(tmp_path):
+    with pytest.raises(ValueError, match="config file not found"):
+        main(["fit", "--config", str(tmp_path / "nope.yaml"), "--debug"])
+
+
+def test_fit_on_a_corpus_with_a_bad_file_is_one_line_and_leaves_no_run_folder(tmp_path, capsys):
+    import os
+    from pathlib import Path
+
+    from shrink import tiny_args
+
+    from hipkit.data.synth import synthesize
+
+    corpus = synthesize(tmp_path / "corpus", minutes=0.3, progress=False)
+    bad = sorted(corpus.glob("2/*.json"))[0]
+    bad.write_text("{not json")
+    recipe = Path(__file__).parents[1] / "recipes" / "hip_full.yaml"
+    message = fails(["fit", "--config", str(recipe), *tiny_args(tmp_path), "--run_name", "bad",
+                     "--data.init_args.synthesize_if_missing", "false"], capsys)
+    assert message.startswith("hipkit fit: ") and str(bad) in message
+    assert not (Path(os.environ["HIPKIT_RUNS"]) / "bad").exists()

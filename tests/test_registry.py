@@ -65,11 +65,14 @@ def test_entry_point_plugin_is_listed_and_usable_from_yaml(tmp_path):
     assert built.stdout.split() == ["ToyPlugin", "5", "ToyData"]
 
 
-def test_unknown_name_lists_valid_names():
+def test_unknown_name_lists_valid_names_closest_first():
     with pytest.raises(KeyError) as error:
         resolve("NoSuchThing", kind="systems")
     message = str(error.value)
-    assert "Unknown systems 'NoSuchThing'" in message and "Valid names:" in message
+    assert "unknown systems 'NoSuchThing'" in message and "CaMN" in message and "HIP" in message
+    with pytest.raises(KeyError) as error:
+        resolve("CaMNN", kind="systems")
+    assert "Valid names (closest first): CaMN, " in str(error.value)
 
 
 def test_builtin_kinds_are_classified_by_base_class():

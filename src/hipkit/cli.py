@@ -5,6 +5,13 @@ import importlib
 import sys
 from collections.abc import Callable
 
+from jsonargparse import ArgumentError
+
+from hipkit.user_errors import USAGE_TIP, check_config_files, describe
+
+# what a user's input can cause: printed as one or two lines, no traceback (unless --debug)
+USER_ERRORS = (ValueError, FileNotFoundError, FileExistsError, ArgumentError)
+
 LIGHTNING_COMMANDS = {
     "fit": "train a recipe (stages first, then the system, then test)",
     "validate": "run the validation loop of a recipe",
@@ -54,32 +61,53 @@ def usage() -> str:
     helps = {**LIGHTNING_COMMANDS, **{name: text for name, (text, _) in FUNCTION_COMMANDS.items()}}
     for name, text in helps.items():
         lines.append(f"  {name:<9} {text}")
-    lines += ["", "example: hipkit fit --config recipes/hip_full.yaml"]
+    lines += ["", "--debug (anywhere): show the traceback of an error instead of its one-line message",
+              "example: hipkit fit --config recipes/hip_full.yaml"]
     return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> None:
+    """Run ``hipkit COMMAND``. A user error (bad file, field or option) or Ctrl-C ends with one or two lines on
+    stderr and exit code 1 (130 for Ctrl-C); ``--debug`` anywhere shows the traceback instead."""
     explicit = argv is not None
     argv = list(argv) if explicit else sys.argv[1:]
+    debug = "--debug" in argv
+    argv = [arg for arg in argv if arg != "--debug"]
     if not argv or argv[0] in ("-h", "--help"):
         print(usage())
         return
     command = argv[0]
+    if command not in LIGHTNING_COMMANDS and command not in FUNCTION_COMMANDS:
+        sys.exit(f"hipkit: unknown command {command!r}\n\n{usage()}")
+    if not explicit:
+        sys.argv[1:] = argv  # LightningCLI reads sys.argv itself (it warns when given both)
+    try:
+        _run(command, argv, explicit)
+    except KeyboardInterrupt:
+        if debug:
+            raise
+        print(f"hipkit {command}: interrupted", file=sys.stderr)
+        sys.exit(130)
+    except USER_ERRORS as error:
+        if debug:
+            raise
+        message = describe(error)
+        sys.exit(f"hipkit {command}: {message}" + ("" if "\n" in message else f"\n{USAGE_TIP}"))
+
+
+def _run(command: str, argv: list[str], explicit: bool) -> None:
+    check_config_files(argv)
     if command in LIGHTNING_COMMANDS:
         from hipkit.lightning_cli import HipkitCLI
 
-        HipkitCLI(args=argv if explicit else None)  # None: LightningCLI reads sys.argv itself
+        quiet = {"exit_on_error": False}  # parse errors raise, to be printed as one line by main
+        HipkitCLI(args=argv if explicit else None, parser_kwargs={**quiet, **{c: quiet for c in LIGHTNING_COMMANDS}})
         return
-    if command not in FUNCTION_COMMANDS:
-        sys.exit(f"hipkit: unknown command {command!r}\n\n{usage()}")
     from jsonargparse import auto_cli
 
     target = FUNCTION_COMMANDS[command][1]
     function = {k: _load(v) for k, v in target.items()} if isinstance(target, dict) else _load(target)
-    try:
-        result = auto_cli({command: function}, args=argv, as_positional=command in POSITIONAL)
-    except (ValueError, FileNotFoundError, FileExistsError) as error:
-        sys.exit(f"hipkit {command}: {error}")
+    result = auto_cli({command: function}, args=argv, as_positional=command in POSITIONAL, exit_on_error=False)
     if isinstance(result, dict):
         import json
 

@@ -11,6 +11,7 @@ and every class in that module is registered by its base class.
 """
 from __future__ import annotations
 
+import difflib
 import importlib
 import inspect
 import pkgutil
@@ -98,13 +99,21 @@ def load_plugins() -> dict[str, Plugin]:
     return registry
 
 
-def resolve(name: str, kind: str | None = None) -> type:
-    """The class registered as ``name``; an unknown name fails with the list of valid names."""
+def unknown_name(name: str, kind: str | None = None, where: str = "") -> str:
+    """The message for a ``name`` that is not registered: the valid names (of ``kind``), closest matches first."""
     registry = load_plugins()
-    plugin = registry.get(name)
+    valid = sorted(p.name for p in registry.values() if kind is None or p.kind == kind)
+    closest = difflib.get_close_matches(name, valid, n=5, cutoff=0.5)
+    names = closest + [n for n in valid if n not in closest]
+    return (f"{where + ': ' if where else ''}unknown {kind or 'component'} {name!r}. Valid names "
+            f"({'closest first' if closest else 'hipkit list describes them'}): {', '.join(names)}")
+
+
+def resolve(name: str, kind: str | None = None) -> type:
+    """The class registered as ``name``; an unknown name fails with the list of valid names, closest first."""
+    plugin = load_plugins().get(name)
     if plugin is None or (kind is not None and plugin.kind != kind):
-        valid = sorted(p.name for p in registry.values() if kind is None or p.kind == kind)
-        raise KeyError(f"Unknown {kind or 'component'} {name!r}. Valid names: {', '.join(valid)}")
+        raise KeyError(unknown_name(name, kind))
     return plugin.cls
 
 
