@@ -32,7 +32,8 @@ def test_textgrid_prefers_the_tier_named_words(tmp_path):
 def test_textgrid_falls_back_to_tier_0_and_unescapes_quotes(tmp_path):
     path = tmp_path / "c.TextGrid"
     path.write_text(textgrid_short([(0, 1, 'say ""hi""'), (1, 2, "12")], 2, tier="transcript"))
-    assert read_textgrid_words(path).labels.tolist() == ['say "hi"', "12"]
+    with pytest.warns(UserWarning, match=r"c\.TextGrid: no IntervalTier named 'words'; reading tier 0 \('transcript"):
+        assert read_textgrid_words(path).labels.tolist() == ['say "hi"', "12"]
 
 
 def test_textgrid_point_tier_before_words_is_skipped(tmp_path):

@@ -1,9 +1,9 @@
 """BEAT v1 annotation readers: ARKit face JSON, Praat TextGrid words, emotion CSV, semantic TXT.
 
-Formats (beat_format.md §4):
+Formats (docs/FORMATS.md §4):
 - face ``.json``: ``{"names": [52 ARKit names], "frames": [{"time": t, "weights": [...]}, ...]}`` at 60 fps.
 - ``.TextGrid``: Praat text file, long ("xmin = 0") or short (values only) format; the word tier is the
-  IntervalTier named ``words`` (any case) if there is one, else tier 0 as BEAT reads it.
+  IntervalTier named ``words`` (any case) if there is one, else tier 0 as BEAT reads it (with a warning naming it).
 - emotion ``.csv``: no header, ``name,start_time,end_time,duration,score``; score = class 0..7.
 - semantic ``.txt``: tab-separated, no header, ``name start end duration score keywords``; score in [0, 1].
 
@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import re
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -151,6 +152,9 @@ def read_textgrid_words(path: Path) -> Intervals:
     if chosen is None:
         found = [(t[1], t[0]) for t in tiers]
         raise ValueError(f"{path}: no word tier; expected an IntervalTier named 'words' or as tier 0, found {found}")
+    if not named:
+        warnings.warn(f"{path}: no IntervalTier named 'words'; reading tier 0 ({chosen[1]!r}) as the words, as BEAT "
+                      "does", stacklevel=2)
     rows = chosen[2]
     starts = np.array([r[0] for r in rows], dtype=np.float64)
     ends = np.array([r[1] for r in rows], dtype=np.float64)
