@@ -11,3 +11,18 @@ import pytest  # noqa: E402
 @pytest.fixture(autouse=True)
 def _isolated_runs(tmp_path, monkeypatch):
     monkeypatch.setenv("HIPKIT_RUNS", str(tmp_path / "runs"))
+
+
+@pytest.fixture
+def wandb_offline(monkeypatch):
+    """wandb in offline mode for one test (read its runs back with ``wandb_records``); wandb reads its environment
+    when it sets up, once per process, so it is torn down before and after."""
+    import wandb
+
+    monkeypatch.setenv("WANDB_MODE", "offline")
+    monkeypatch.setenv("WANDB_SILENT", "true")
+    for name in ("WANDB_RUN_GROUP", "WANDB_JOB_TYPE", "WANDB_TAGS", "WANDB_PROJECT"):
+        monkeypatch.delenv(name, raising=False)
+    wandb.teardown()
+    yield
+    wandb.teardown()

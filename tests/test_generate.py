@@ -1,4 +1,5 @@
 """``hipkit generate`` end to end on a tiny HIP run: outputs, chunked inference and every bad input."""
+import json
 from pathlib import Path
 
 import numpy as np
@@ -196,4 +197,23 @@ def test_cli_help_lists_the_arguments(capsys):
     for option in ("--ckpt", "--audio", "--textgrid", "--speaker", "--emotion", "--chunk_seconds"):
         assert option in text
     assert "BEAT speaker id" in text
+
+
+def test_wandb_run_holds_the_video_and_the_face_curves(ckpt, tmp_path, wandb_offline):
+    from wandb_records import offline_runs
+
+    audio = tmp_path / "talk.wav"
+    sf.write(audio, speech(2.0), 16000)
+    written = generate(ckpt, audio, tmp_path / "out", wandb=True)
+    (run,) = offline_runs(tmp_path / "out" / "wandb")
+    assert (run.run["display_name"], run.run["job_type"]) == ("generate/talk", "generate")
+    assert run.config["audio"] == str(audio) and run.config["checkpoint"] == str(ckpt)
+    (row,) = run.history
+    (video,) = run.media(row["generate/video"])
+    assert probe_video(video).frames == probe_video(written["video"]).frames
+    (table,) = run.media(row["generate/face_table"])
+    table = json.loads(table.read_text())
+    assert table["columns"] == ["step", "lineKey", "lineVal"]
+    assert {key for _, key, _ in table["data"]} == {"jawOpen", "mouthSmileLeft", "browInnerUp", "eyeBlinkLeft"}
+    assert len(table["data"]) == 4 * GestureBundle.load(written["npz"]).face.shape[0]
 

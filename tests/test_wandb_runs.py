@@ -22,15 +22,7 @@ def fit(tmp_path, name, **overrides):
     wandb.finish()
 
 
-@pytest.fixture
-def offline(monkeypatch):
-    monkeypatch.setenv("WANDB_MODE", "offline")
-    monkeypatch.setenv("WANDB_SILENT", "true")
-    for name in ("WANDB_RUN_GROUP", "WANDB_JOB_TYPE", "WANDB_TAGS"):
-        monkeypatch.delenv(name, raising=False)
-
-
-def test_stage_runs_join_their_run_and_a_reused_stage_is_linked(tmp_path, offline, capsys, recwarn):
+def test_stage_runs_join_their_run_and_a_reused_stage_is_linked(tmp_path, wandb_offline, capsys, recwarn):
     fit(tmp_path, name="toy")
     stage, system = offline_runs(tmp_path / "runs" / "toy" / "wandb")
     assert (stage.run["display_name"], stage.run["run_group"], stage.run["job_type"]) == ("toy/encoder", "toy", "stage")
@@ -49,11 +41,11 @@ def test_stage_runs_join_their_run_and_a_reused_stage_is_linked(tmp_path, offlin
     assert system.run["run_group"] == "again" and system.config["stages"]["encoder"] == link
 
 
-def test_ablation_environment_groups_the_run_and_its_stages(tmp_path, offline, monkeypatch):
+def test_ablation_environment_groups_the_run_and_its_stages(tmp_path, wandb_offline, monkeypatch):
     monkeypatch.setenv("WANDB_RUN_GROUP", "plan")
     monkeypatch.setenv("WANDB_JOB_TYPE", "ablation")
     monkeypatch.setenv("WANDB_TAGS", "plan,full")
-    wandb.teardown()  # wandb reads WANDB_TAGS when it sets up, once per process (an ablation's child is a new one)
+    wandb.teardown()  # wandb reads its environment when it sets up (an ablation's child is a new process)
     fit(tmp_path, name="full")
     stage, system = offline_runs(tmp_path / "runs" / "full" / "wandb")
     assert [(r.run["run_group"], r.run["job_type"], r.run["tags"]) for r in (stage, system)] == [
@@ -75,7 +67,7 @@ def test_the_eval_mode_warning_is_dropped_only_when_the_frozen_stages_explain_it
 
 
 @pytest.mark.slow
-def test_hip_full_job_as_one_wandb_group(tmp_path, offline, capsys):
+def test_hip_full_job_as_one_wandb_group(tmp_path, wandb_offline, capsys):
     """The main recipe, shrunk: its three stages and the system in one group, the media at the due epoch."""
     from hipkit.cli import main
     from shrink import tiny_args

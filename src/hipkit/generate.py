@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hipkit import wandb_runs
 from hipkit.audio.text import Vocabulary
 from hipkit.data.bvh_hierarchy import BvhSkeleton, parse_hierarchy
 from hipkit.data.skeleton import BEAT141_JOINTS
@@ -88,6 +89,7 @@ def generate(
     chunk_seconds: float = 60.0,
     overlap_seconds: float = 4.0,
     config: Path | None = None,
+    wandb: bool = False,
 ) -> dict[str, Path]:
     """Generate gestures and face animation for a speech recording with a model trained by ``hipkit fit``.
 
@@ -106,6 +108,8 @@ def generate(
         chunk_seconds: length of the chunks long audio is generated in (memory is bounded by one chunk).
         overlap_seconds: overlap of consecutive chunks, crossfaded linearly.
         config: the run's config.yaml (default: found next to or above ckpt).
+        wandb: also log the MP4 and the face curves to a wandb run (``hipkit.wandb_runs.log_take``; files in
+            ``out/wandb/``, offline unless ``WANDB_MODE`` says otherwise).
     """
     ckpt, audio, out = Path(ckpt), Path(audio), Path(out)
     emotion_class = emotion_index(emotion)
@@ -138,4 +142,8 @@ def generate(
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
-    return {kind: out / path.name for kind, path in written.items()}
+    paths = {kind: out / path.name for kind, path in written.items()}
+    if wandb:
+        wandb_runs.log_take(out, f"generate/{audio.stem}", metadata, paths.get("video"), motion.face,
+                            loaded.data["face_names"], fps)
+    return paths

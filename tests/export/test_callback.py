@@ -149,10 +149,8 @@ def test_inside_a_real_trainer(tmp_path):
     assert probe_video(logger.videos[0][1][0]).frames == T
 
 
-def test_media_reach_wandb_after_a_csv_logger(tmp_path, monkeypatch):
+def test_media_reach_wandb_after_a_csv_logger(tmp_path, wandb_offline):
     """As in ``hipkit fit``: the CSV logger first (``trainer.logger``), wandb second, offline; read back by wandb."""
-    monkeypatch.setenv("WANDB_MODE", "offline")
-    monkeypatch.setenv("WANDB_SILENT", "true")
     wandb_logger = WandbLogger(project="test", name="tiny", save_dir=str(tmp_path))
     _fit(tmp_path, [CSVLogger(save_dir=str(tmp_path), name="run", version=""), wandb_logger], epochs=4,
          with_pd=True)
