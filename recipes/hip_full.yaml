@@ -2,7 +2,7 @@
 # hipkit fit --config recipes/hip_full.yaml trains the stages (FGD autoencoder, PD, face generator; cached in
 # runs/.stages), then the gesture stage, then tests and prints FGD, SRGR, Diversity, BeatAlign, LAD, FAD.
 # Sizes and epochs are set so that the whole job fits in 15 minutes on 2 CPU cores on the embedded corpus;
-# for BEAT raise the epochs (the paper does not state them) and set vocab_size to 5793.
+# the paper trains 200 epochs at batch 256 with wav2vec 2.0 features: recipes/hip_beat.yaml is that recipe for BEAT.
 seed_everything: 0
 trainer:
   max_epochs: 40

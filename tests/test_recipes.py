@@ -3,6 +3,7 @@ from pathlib import Path
 
 import lightning as L
 import pytest
+import torch
 
 from hipkit.data.datamodule import BeatDataModule
 from hipkit.lightning_cli import HipkitCLI
@@ -16,7 +17,8 @@ def build(tmp_path, *configs: Path) -> HipkitCLI:
                            "--data.init_args.cache_dir", str(tmp_path / "cache")], run=False)
 
 
-@pytest.mark.parametrize("recipe", sorted(RECIPES.glob("*.yaml")), ids=lambda p: p.stem)
+@pytest.mark.parametrize("recipe", sorted(set(RECIPES.glob("*.yaml")) - {RECIPES / "hip_beat.yaml"}),
+                         ids=lambda p: p.stem)
 def test_recipe_instantiates(recipe, tmp_path):
     cli = build(tmp_path, recipe)
     assert isinstance(cli.model, L.LightningModule) and isinstance(cli.datamodule, BeatDataModule)
@@ -44,3 +46,32 @@ def test_main_recipe_logs_a_rendered_validation_clip(tmp_path):
     cli = build(tmp_path, RECIPES / "hip_full.yaml")
     (callback,) = [c for c in cli.trainer.callbacks if isinstance(c, VideoLoggingCallback)]
     assert callback.every_n_epochs == 20
+
+
+def test_beat_recipe_is_the_papers_setting_and_builds_with_local_models(tmp_path, capsys):
+    pytest.importorskip("transformers")
+    from tiny_wav2vec2 import save_tiny_wav2vec2
+
+    with pytest.raises(SystemExit) as done:  # parses without BEAT or the models
+        HipkitCLI(args=["fit", "--config", str(RECIPES / "hip_beat.yaml"), "--print_config"])
+    printed = capsys.readouterr().out
+    assert done.value.code == 0 and "content_dir: /models/wav2vec2-base-960h" in printed
+    assert "word_vectors: /data/crawl-300d-2M.vec" in printed and "synthesize_if_missing: false" in printed
+    content = save_tiny_wav2vec2(tmp_path / "content", 32)
+    emotion = save_tiny_wav2vec2(tmp_path / "emotion", 24, classifier=True)
+    encoder = "--data.init_args.audio_encoder.init_args."
+    cli = HipkitCLI(args=["--config", str(RECIPES / "hip_beat.yaml"), f"{encoder}content_dir", str(content),
+                          f"{encoder}emotion_dir", str(emotion), "--model.init_args.face.init_args.audio_dim", "56",
+                          "--model.init_args.fusion.init_args.audio_dim", "56",
+                          "--data.init_args.root", str(tmp_path / "beat"),
+                          "--data.init_args.cache_dir", str(tmp_path / "cache")], run=False)
+    model, data = cli.model, cli.datamodule
+    assert data.audio_dim == 56 and type(data.audio_encoder).__name__ == "ContentEmotionFeatures"
+    assert (data.batch_size, data.synthesize_if_missing) == (256, False)
+    assert cli.trainer.max_epochs == 200 and all(m.conditions.words.embedding.num_embeddings == 5793 for m in (model.face, model.fusion))
+    assert model.pd.channels == 10
+    optimizer = model.configure_optimizers()
+    optimizer = optimizer["optimizer"] if isinstance(optimizer, dict) else optimizer
+    assert type(optimizer) is torch.optim.Adam and optimizer.defaults["lr"] == 5e-4
+    for stage in (model.pd, model.face):
+        assert type(stage.configure_optimizers()) is torch.optim.Adam and stage.configure_optimizers().defaults["lr"] == 5e-4

@@ -6,6 +6,8 @@ import torch
 
 transformers = pytest.importorskip("transformers")
 
+from tiny_wav2vec2 import save_tiny_wav2vec2  # noqa: E402
+
 from hipkit.audio.wav2vec2 import Wav2Vec2Features  # noqa: E402
 
 SR = 16000
@@ -14,14 +16,7 @@ SR = 16000
 @pytest.fixture(scope="module")
 def tiny_dir(tmp_path_factory):
     """A randomly initialised 2-layer wav2vec2: stride 5 * 2 = 10 samples, receptive field 10 + 2 * 5 = 20."""
-    config = transformers.Wav2Vec2Config(
-        hidden_size=32, num_hidden_layers=2, num_attention_heads=2, intermediate_size=64, conv_dim=(32, 32),
-        conv_kernel=(10, 3), conv_stride=(5, 2), num_conv_pos_embeddings=16, num_conv_pos_embedding_groups=2,
-    )
-    torch.manual_seed(0)
-    path = tmp_path_factory.mktemp("w2v")
-    transformers.Wav2Vec2Model(config).save_pretrained(path)
-    return path
+    return save_tiny_wav2vec2(tmp_path_factory.mktemp("w2v"))
 
 
 def _wave(seconds=0.5):

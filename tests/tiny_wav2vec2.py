@@ -1,0 +1,19 @@
+"""Tiny randomly initialised wav2vec 2.0 models saved with ``save_pretrained``, for the audio encoder tests."""
+from pathlib import Path
+
+import torch
+
+
+def save_tiny_wav2vec2(folder: Path, hidden: int = 32, classifier: bool = False) -> Path:
+    """A 2-layer model (stride 5 * 2 = 10 samples, receptive field 10 + 2 * 5 = 20) of width ``hidden``; with
+    ``classifier`` a sequence classifier (4 labels) as speech-emotion models are saved."""
+    import transformers
+
+    config = transformers.Wav2Vec2Config(
+        hidden_size=hidden, num_hidden_layers=2, num_attention_heads=2, intermediate_size=64, conv_dim=(32, 32),
+        conv_kernel=(10, 3), conv_stride=(5, 2), num_conv_pos_embeddings=16, num_conv_pos_embedding_groups=2,
+        num_labels=4)
+    torch.manual_seed(0)
+    model = transformers.Wav2Vec2ForSequenceClassification if classifier else transformers.Wav2Vec2Model
+    model(config).save_pretrained(folder)
+    return folder
