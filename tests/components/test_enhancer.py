@@ -82,3 +82,16 @@ def test_parameter_loss_reaches_the_fused_features_only_without_the_detach(detac
 def test_wrong_input_width_is_reported():
     with pytest.raises(ValueError, match=r"h\^fus \(B, T, 7\)"):
         PeriodicEnhancer(7)(torch.randn(2, 12, 6))
+
+
+@pytest.mark.parametrize("gate_input, invariant", [("symbols_circular", True), ("manifold", True),
+                                                   ("symbols", False), ("phase", False)])
+def test_which_gates_are_unchanged_when_a_whole_cycle_is_added_to_the_phase(gate_input, invariant):
+    torch.manual_seed(0)
+    enhancer = PeriodicEnhancer(7, channels=3, experts=4, gate_hidden=8, gate_input=gate_input).eval()
+    a, f, b, s = torch.rand(4, 2, 5, 3).unbind(0)
+    weights = enhancer.gate_weights(PhaseParameters(a, f, b, s))
+    shifted = [enhancer.gate_weights(PhaseParameters(a, f, b, s + cycles)) for cycles in (1.0, -3.0)]
+    assert all(torch.allclose(weights, w, atol=1e-5) == invariant for w in shifted)
+    if gate_input == "symbols_circular":
+        assert enhancer.gate[1].in_features == 15

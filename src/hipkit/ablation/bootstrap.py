@@ -6,9 +6,9 @@ resampled with the same draws of the files sorted by name, and every metric is r
 summed states. A run's resampled values are kept in ``<run>/test_bootstrap.pt`` (``torch.load(weights_only=True)``:
 ``{"meta": {states_sha256, seed, resamples, files}, "values": {metric key: (resamples,) float64}}``) and reused
 while the states file, the seed, the number of resamples and the files are unchanged: an FGD value costs one
-``sqrtm`` of a D x D matrix (D = 300: 0.05-0.2 s on one CPU core, more when fewer windows than D make it
-singular), so 2000 resamples cost minutes per run. The resampling runs with one BLAS thread: on a busy machine two
-threads per ``sqrtm`` made it 25 times slower.
+``sqrtm`` of a D x D matrix (D = 300; slower when fewer windows than D make it singular), so 2000 resamples cost
+minutes per run. The resampling runs with one BLAS thread: on a busy 2-core machine several threads per ``sqrtm``
+were many times slower.
 """
 from __future__ import annotations
 

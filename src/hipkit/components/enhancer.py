@@ -11,15 +11,17 @@ Choices and fidelity notes (HIP §III-D eq. 11; AI4Animation's weight-blended ex
   (AI4Animation); ELU between layers, dropout before every layer (0.3). E (default 5), widths: not in the paper;
   defaults are small for CPU (the release uses gate 64, experts 1024).
 - Gate input ``gate_input``: ``"symbols"`` = all predicted [A, F, B, S] (the paper's "obtained symbols"; default),
-  ``"phase"`` = S only (the HIP release), ``"manifold"`` = [A sin 2pi S, A cos 2pi S] (DeepPhase).
+  ``"symbols_circular"`` = [A, F, B, sin 2pi S, cos 2pi S] (the same symbols with S read as the phase it is, so the
+  gate is unchanged under S -> S + 1, as the wrapped parameter loss is), ``"phase"`` = S only (the HIP release),
+  ``"manifold"`` = [A sin 2pi S, A cos 2pi S] (DeepPhase). ``"symbols"`` and ``"phase"`` see raw S: nothing keeps a
+  predicted S inside the range seen in training over a long input.
 - The periodic decoder is a (default bidirectional, directions summed) one-layer LSTM + Linear -> 4N, predicting all T
   frames at once ("multiple-frame periodic signals are simultaneously predicted").
 - Gradient path (not stated in the paper): by default (``detach_features=True``) the parameter loss trains only the
   periodic decoder; h^fus enters it detached, and the fusion net learns from the pose loss alone (through the decoders
-  and the experts). With the parameter loss reaching h^fus, its early gradients (norm ~1 against ~0.005 for the pose
-  L1) drive the fusion LSTM to features that serve the phase targets, and the pose stops learning: on the embedded
-  corpus the predicted pose std stayed at 0.02 (normalised units) after 8 epochs, against 0.09 with the detach
-  (lr 5e-4) and 0.3 at lr 2e-3. ``detach_features=False`` trains end to end.
+  and the experts): with the parameter loss reaching h^fus, its early gradients are far larger than the pose L1's and
+  drive the fusion LSTM to features that serve the phase targets, and the pose stops learning (measurements in
+  docs/FIDELITY.md). ``detach_features=False`` trains end to end.
 - The S error is wrapped to [-0.5, 0.5) cycles (S is a phase: 0.49 and -0.49 are close); the paper writes a plain
   squared difference. Each term is a mean over (B, T, N); the paper's weight of the sum is 1.
 """
@@ -64,12 +66,13 @@ class PeriodicEnhancer(Component):
         gate_hidden: int = 64,
         expert_hidden: int = 128,
         dropout: float = 0.3,
-        gate_input: Literal["symbols", "phase", "manifold"] = "symbols",
+        gate_input: Literal["symbols", "symbols_circular", "phase", "manifold"] = "symbols",
         out_dim: int = POSE_DIM,
         detach_features: bool = True,
     ) -> None:
         super().__init__()
-        gate_dims = {"symbols": 4 * channels, "phase": channels, "manifold": 2 * channels}
+        gate_dims = {"symbols": 4 * channels, "symbols_circular": 5 * channels, "phase": channels,
+                     "manifold": 2 * channels}
         if gate_input not in gate_dims:
             raise ValueError(f"gate_input must be one of {sorted(gate_dims)}, got {gate_input!r}")
         self.in_dim, self.channels, self.gate_input, self.bidirectional = in_dim, channels, gate_input, bidirectional
@@ -95,7 +98,8 @@ class PeriodicEnhancer(Component):
 
     def gate_weights(self, params: PhaseParameters) -> torch.Tensor:
         """PhaseParameters (B, T, N) each -> expert weights (B, T, E), summing to 1."""
-        features = {"symbols": params.stack, "phase": lambda: params.S, "manifold": params.manifold}[self.gate_input]
+        features = {"symbols": params.stack, "symbols_circular": params.circular, "phase": lambda: params.S,
+                    "manifold": params.manifold}[self.gate_input]
         return self.gate(features())
 
     def forward(self, h: torch.Tensor) -> tuple[torch.Tensor, PhaseParameters]:

@@ -62,6 +62,11 @@ class PhaseParameters(NamedTuple):
         """Inverse of ``stack``: (..., 4N) -> four (..., N)."""
         return cls(*x.chunk(4, dim=-1))
 
+    def circular(self) -> torch.Tensor:
+        """(..., 5N) [A, F, B, sin 2pi S, cos 2pi S]: every parameter, S as a point on the circle (S + 1 = S)."""
+        angle = 2 * math.pi * self.S
+        return torch.cat([self.A, self.F, self.B, torch.sin(angle), torch.cos(angle)], dim=-1)
+
     def manifold(self) -> torch.Tensor:
         """DeepPhase's phase manifold (..., 2N): [A sin 2pi S, A cos 2pi S] per channel (B excluded)."""
         angle = 2 * math.pi * self.S

@@ -14,8 +14,8 @@ The pretrained stages (face generator, PD) are frozen: ``requires_grad`` False a
 system is put in train mode; their weights come from ``face_checkpoint`` / ``pd_checkpoint`` or ``load_stage``.
 The PD's per-frame targets (``PeriodicityDisentanglement.sequence_parameters``): ``pd_targets="clip"`` (default)
 uses the one window centred on the clip and carries its phase along the clip; ``"sliding"`` uses one window per frame
-(DeepPhase's per-frame labels) at T times the PD cost: a default-size training step at batch 256 x 34 on 2 CPU cores
-took 2.5 s instead of 0.9 s (benchmarks/bench_gesture_step.py). The paper does not say which. ``test_step`` (whole
+(DeepPhase's per-frame labels) at T times the PD cost (``benchmarks/bench_gesture_step.py`` times both). The paper
+does not say which. ``test_step`` (whole
 files, B = 1) always uses "sliding", since one window cannot describe a whole take.
 """
 from __future__ import annotations
