@@ -2,7 +2,8 @@
 
 The temp file lies in ``path``'s folder (so ``os.replace`` is atomic), is made readable like a normal file
 (mode 0o644) before the replace, and is deleted when the block raises: a reader sees the old file or the whole
-new one, never a partial one.
+new one, never a partial one. A process killed inside the block (kill -9, power loss) leaves its temp file behind:
+``remove_leftovers(folder)`` deletes those of a folder (``.<name>.<random>.tmp``), for a rerun to call first.
 """
 from __future__ import annotations
 
@@ -37,3 +38,10 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> None:
     """Write ``text`` to ``path`` atomically as UTF-8 with ``\\n`` line ends."""
     with atomic_path(path) as temp:
         temp.write_text(text, encoding="utf-8", newline="\n")
+
+
+def remove_leftovers(folder: str | os.PathLike) -> None:
+    """Delete the temp files that ``atomic_path`` (default suffix) left in ``folder`` when its process was killed."""
+    for temp in Path(folder).glob(".*.tmp"):
+        if temp.is_file():
+            temp.unlink(missing_ok=True)

@@ -26,7 +26,7 @@ SEMANTIC_CODES = {"01_beat", "02_deictic_l", "03_deictic_m", "04_deictic_h", "05
 
 
 def split_by_rule(kind: int, take: int) -> str:
-    """beat_format.md 5.2, written out from its table."""
+    """docs/FORMATS.md 5.2, written out from its table."""
     if kind == 1:
         return {1: "test", 12: "val"}.get(take, "train")
     if take in set(range(1, 9)) | {65, 73, 81, 87, 95, 103, 111}:
@@ -37,7 +37,7 @@ def split_by_rule(kind: int, take: int) -> str:
 
 
 def emotion_by_rule(kind: int, take: int) -> int:
-    """beat_format.md 1.1: 0-64 neutral, 65-72 happiness, 73-80 anger, ... 111-118 disgust."""
+    """docs/FORMATS.md 1.1: 0-64 neutral, 65-72 happiness, 73-80 anger, ... 111-118 disgust."""
     bounds = [64, 72, 80, 86, 94, 102, 110, 118]
     return 0 if kind == 1 else next(i for i, b in enumerate(bounds) if take <= b)
 
@@ -374,3 +374,18 @@ def test_older_generator_corpus_of_another_size_is_regenerated(corpus, tmp_path)
         assert (old / base.relative_to(corpus)).with_suffix(".bvh").read_bytes() == base.with_suffix(".bvh").read_bytes()
     with pytest.raises(FileExistsError, match="minutes"):
         synthesize(old, minutes=2 * TINY, seed=0, progress=False)
+
+
+def test_a_rerun_after_a_kill_removes_the_killed_runs_temp_files(corpus, tmp_path):
+    """kill -9 mid-write leaves ``atomic_path`` temp files and no manifest: the rerun deletes the temps and
+    completes byte-identical."""
+    killed = synthesize(tmp_path / "killed", minutes=TINY, seed=0, progress=False)
+    (killed / MANIFEST).unlink()  # written last: the kill came before it
+    temps = [killed / "2" / ".2_scott_0_3_3.wav.k1ll3d.tmp", killed / f".{MANIFEST}.x9y8z7.tmp"]
+    for temp in temps:
+        temp.write_bytes(b"half written")
+    synthesize(killed, minutes=TINY, seed=0, progress=False)
+    assert not any(temp.exists() for temp in temps)
+    files = sorted(p.relative_to(corpus) for p in corpus.rglob("*") if p.is_file())
+    assert sorted(p.relative_to(killed) for p in killed.rglob("*") if p.is_file()) == files
+    assert all((killed / f).read_bytes() == (corpus / f).read_bytes() for f in files)

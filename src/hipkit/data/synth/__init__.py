@@ -2,10 +2,11 @@
 
 ``synthesize(out, minutes=28.0, seed=0, progress=True) -> out`` writes
 ``<out>/<speaker_id>/<spk>_<name>_<type>_<take>_<take>.{bvh,json,wav,TextGrid,csv,txt}`` and, last,
-``<out>/synth.json`` (generator version, seed, minutes, file list). A rerun into a folder whose manifest matches
-does nothing (if files are missing, all are rewritten); a corpus of an older generator version is regenerated in
-place whatever its size or seed (its files that the new plan lacks are deleted); a folder holding a current corpus
-of another size or seed is refused.
+``<out>/synth.json`` (generator version, seed, minutes, file list). Every file is written atomically; a rerun
+first deletes the temp files a killed run left (``hipkit.atomic.remove_leftovers``). A rerun into a folder whose
+manifest matches does nothing (if files are missing, all are rewritten); a corpus of an older generator version is
+regenerated in place whatever its size or seed (its files that the new plan lacks are deleted); a folder holding a
+current corpus of another size or seed is refused.
 Same seed -> byte-identical files.
 
 Generative process (per file; every random draw comes from ``SeedSequence([seed, speaker, type, take])``):
@@ -51,7 +52,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from hipkit.atomic import atomic_write_text
+from hipkit.atomic import atomic_write_text, remove_leftovers
 from hipkit.data.bvh import write_bvh
 
 from .face import ARKIT_NAMES, synthesize_face
@@ -109,6 +110,8 @@ def synthesize(out: str | Path, minutes: float = DEFAULT_MINUTES, seed: int = 0,
     plans = plan_corpus(minutes)
     files = [f"{p.speaker}/{p.stem}{ext}" for p in plans for ext in EXTENSIONS] + [WORD_VECTORS]
     manifest = out / MANIFEST
+    for folder in [out, *(out / str(speaker) for speaker in sorted({p.speaker for p in plans}))]:
+        remove_leftovers(folder)
     if manifest.exists():
         try:
             found = json.loads(manifest.read_text(encoding="utf-8"))
