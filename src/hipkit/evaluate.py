@@ -4,8 +4,12 @@ Each result is matched to the ground-truth file with the same stem. A result is 
 - a BEAT-format BVH (``<stem>.bvh``; read by ``hipkit.data.beat.read_beat_pose``: the 141 BEAT channels picked by
   joint name, at ``fps`` with the rows BEAT's preprocessing keeps) with an optional ARKit face JSON (``<stem>.json``,
   read at ``face_json_fps`` and kept every ``face_json_fps / fps``-th frame), or
-- an ``.npz`` with ``pose`` (T, 141) degrees, optional ``face`` (T, F), ``face_names`` (F,) and ``semantic`` (T,).
+- an ``.npz`` with ``pose`` (T, 141) degrees (or ``pose141``, as ``hipkit generate`` writes it), optional ``face``
+  (T, F), ``face_names`` (F,) and ``semantic`` (T,).
+So the folder ``hipkit generate`` writes scores against BEAT's own files (``<stem>.bvh`` + ``<stem>.json``).
 Prediction and ground truth are clipped to their common length (fidelity: BEAT's models emit the GT length).
+Faces with blendshape names on both sides are compared by name: the ground truth's columns are picked in the
+prediction's order, so a model's 51 shapes (ARKit without ``tongueOut``, docs/FIDELITY.md) score against BEAT's 52.
 
 Metrics (names for ``metrics``): FGD (needs ``stats`` and ``fgd_weights``), SRGR (needs ``semantic`` in the GT
 npz), L1Diversity (of the predictions), BeatAlign (needs ``audio``: a folder of ``<stem>.wav`` at 16 kHz),
@@ -19,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from hipkit.data.annotations import read_face_json
+from hipkit.data.annotations import FaceTrack, read_face_json
 from hipkit.data.beat import read_beat_pose
 from hipkit.data.normalization import NormStats
 from hipkit.data.skeleton import POSE_DIM
@@ -43,11 +47,12 @@ def load_result(folder: Path, stem: str, fps: float = 15.0, face_json_fps: float
     npz, bvh, face_json = (folder / f"{stem}{ext}" for ext in (".npz", ".bvh", ".json"))
     if npz.is_file():
         with np.load(npz, allow_pickle=False) as data:
-            if "pose" not in data:
-                raise ValueError(f"{npz}: no 'pose' array (expected (T, {POSE_DIM}) degrees)")
+            pose = next((key for key in ("pose", "pose141") if key in data), None)
+            if pose is None:
+                raise ValueError(f"{npz}: no 'pose' or 'pose141' array (expected (T, {POSE_DIM}) degrees)")
             get = lambda key: np.asarray(data[key], np.float64) if key in data else None  # noqa: E731
             names = [str(n) for n in data["face_names"]] if "face_names" in data else None
-            result = Result(get("pose"), get("face"), names, get("semantic"))
+            result = Result(get(pose), get("face"), names, get("semantic"))
     elif bvh.is_file():
         result = Result(read_beat_pose(bvh, fps)[0])
         if face_json.is_file():
@@ -63,6 +68,14 @@ def load_result(folder: Path, stem: str, fps: float = 15.0, face_json_fps: float
         if value is not None and len(value) < len(result.pose) - 1:
             raise ValueError(f"{folder / stem}: {field} has {len(value)} frames, pose has {len(result.pose)}")
     return result
+
+
+def match_faces(pred: Result, gt: Result, where: Path) -> None:
+    """Give ``gt`` the prediction's blendshapes, picked by name (both named, names differing); else keep both."""
+    if pred.face_names is None or gt.face_names is None or gt.face is None or pred.face_names == gt.face_names:
+        return
+    gt.face = FaceTrack(gt.face_names, gt.face).select(pred.face_names, where)
+    gt.face_names = list(pred.face_names)
 
 
 def _stems(folder: Path) -> list[str]:
@@ -132,6 +145,8 @@ def evaluate(
     if missing:
         raise ValueError(f"{gt}: no ground truth for {len(missing)} result(s): {missing[:5]}")
     pairs = [(load_result(pred, s, fps, face_json_fps), load_result(gt, s, fps, face_json_fps)) for s in stems]
+    for stem, (p, g) in zip(stems, pairs):
+        match_faces(p, g, gt / stem)
     names = face_names or next((r.face_names for p in pairs for r in p if r.face_names), None)
     if metrics is None:
         available = {
@@ -151,7 +166,10 @@ def evaluate(
     norm = NormStats.load(Path(stats)) if stats is not None else None
     built = _build_metrics(metrics, mode, fgd_weights, names)
     for stem, (p, g) in zip(stems, pairs):
-        _update(built, stem, p, g, norm, audio, mode)
+        try:
+            _update(built, stem, p, g, norm, audio, mode)
+        except ValueError as error:
+            raise ValueError(f"{pred / stem} vs {gt / stem}: {error}") from None
     return {name: float(metric.compute()) for name, metric in built.items()}
 
 

@@ -111,3 +111,15 @@ def test_evaluate_errors(tmp_path):
     np.savez(gt / "b.npz", pose=np.zeros((10, 140)))
     with pytest.raises(ValueError, match=r"pose must be \(T, 141\)"):
         evaluate(pred, gt)
+
+
+def test_a_file_too_short_for_a_metric_is_named(tmp_path):
+    pred, gt, _ = write_npz_pair(tmp_path, np.random.default_rng(1), stems=("long", "short"), frames=(200, 40))
+    audio = tmp_path / "audio"
+    audio.mkdir()
+    for stem, frames in (("long", 200), ("short", 40)):
+        sf.write(audio / f"{stem}.wav", np.random.default_rng(2).normal(0, 0.1, frames * 16000 // 15), 16000)
+    import re
+
+    with pytest.raises(ValueError, match=re.escape(f"{pred / 'short'} vs {gt / 'short'}: BeatAlign scores from 10 s")):
+        evaluate(pred, gt, metrics=["BeatAlign"], audio=audio)
