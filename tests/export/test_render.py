@@ -61,3 +61,37 @@ def test_view_frames_the_upper_body_with_equal_scales():
     assert vertical[0] == pytest.approx(100 - 0.6 * 70 - 0.05 * 112)
     assert horizontal[0] < -30.0 and horizontal[1] > 30.0
     assert (horizontal[1] - horizontal[0]) == pytest.approx(2.0 * (vertical[1] - vertical[0]))
+
+
+def test_interrupt_while_rendering_stops_ffmpeg_and_leaves_nothing(tmp_path, monkeypatch):
+    """Ctrl-C between two frames: ffmpeg (waiting on its stdin) is killed at once and no file is left; before, the
+    render waited on ffmpeg forever (the alarm turns such a hang into a failure)."""
+    import signal
+    import subprocess
+
+    from hipkit.export import render
+
+    encoders, frames = [], iter(range(10_000))
+
+    class Encoder(subprocess.Popen):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            encoders.append(self)
+
+    def interrupting(self, segments, draw=render.LineCollection.set_segments):
+        if next(frames) == 5:
+            raise KeyboardInterrupt
+        draw(self, segments)
+
+    monkeypatch.setattr(render.subprocess, "Popen", Encoder)
+    monkeypatch.setattr(render.LineCollection, "set_segments", interrupting)
+    previous = signal.signal(signal.SIGALRM, lambda *_: pytest.fail("render_video hung after the interrupt"))
+    signal.alarm(30)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            render_video(tmp_path / "clip.mp4", _positions(), PARENTS, FPS, audio=np.zeros(30000))
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
+    assert len(encoders) == 1 and encoders[0].returncode is not None
+    assert list(tmp_path.iterdir()) == []

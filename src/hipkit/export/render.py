@@ -10,6 +10,8 @@ character facing +Z (BEAT). The camera is fixed over the clip and frames the upp
 skeleton down to 0.6 x (top - root height) below the root's lowest point (or the lowest joint, if higher), so
 hands hanging at the hips stay in view and the legs are cut at the thighs. All bones are drawn, fingers included.
 Audio is trimmed or zero-padded to the video's T / fps seconds; a waveform whose peak exceeds 1 is scaled to peak 1.
+ffmpeg runs in a session of its own, so a Ctrl-C reaches Python alone, which kills ffmpeg and deletes the temp file
+(as on any error while drawing).
 """
 from __future__ import annotations
 
@@ -147,7 +149,8 @@ def render_video(
         command += ["-c:v", "libx264", "-preset", "veryfast", "-crf", "23", "-pix_fmt", "yuv420p",
                     "-movflags", "+faststart", "-f", "mp4", str(temp)]
         with open(Path(scratch) / "ffmpeg.log", "w+") as log:
-            encoder = subprocess.Popen(command, stdin=subprocess.PIPE, stderr=log)
+            # its own session: a Ctrl-C reaches only Python, which stops ffmpeg below (no "failed with 255")
+            encoder = subprocess.Popen(command, stdin=subprocess.PIPE, stderr=log, start_new_session=True)
             try:
                 for t in range(len(positions)):
                     canvas.restore_region(background)
@@ -162,6 +165,9 @@ def render_video(
                 encoder.stdin.close()
             except BrokenPipeError:
                 pass
+            except BaseException:  # KeyboardInterrupt, or a drawing error: ffmpeg would wait on its stdin forever
+                encoder.kill()
+                raise
             finally:
                 code = encoder.wait()
             if code != 0:
