@@ -91,9 +91,12 @@ def test_all_files_recombine_exactly_into_the_logged_metrics(tested):
     model, _, logged = tested
     states = model.test_file_states
     assert list(states.files) == NAMES
-    assert {"test/FGD", "test/SRGR", "test/Diversity", "test/BeatAlign", "test/LAD", "test/FAD"} <= set(states.metrics)
+    assert set(states.metrics) == {"test/FGD", "test/SRGR", "test/Diversity", "test/BeatAlign", "test/LAD", "test/FAD",
+                                   "test/SpeechMotionCorr", "test/SpeechMotionLag"}
     assert states.metrics["test/FGD"] == {"kind": "fgd", "mode": "official"}
     assert states.metrics["test/SRGR"] == {"kind": "ratio"}
+    assert states.metrics["test/SpeechMotionLag"] == {"kind": "speech_motion", "output": "SpeechMotionLag", "fps": 15.0}
+    assert set(states.files[NAMES[0]]["test/SpeechMotionCorr"]) == {"products", "pairs"}
     recombined = states.values()
     for key, value in recombined.items():  # logged values went through float32 (LightningModule.log)
         assert torch.tensor(value, dtype=torch.float32).item() == logged[key], key

@@ -60,7 +60,8 @@ def _whole(run: _Run, key: str, logged: float) -> float | str:
         value = run.states.value(key, list(run.states.files))
     except ValueError as error:
         return f"{where}: {key}: {error}"
-    if not math.isclose(value, logged, rel_tol=REPRODUCE_TOLERANCE, abs_tol=1e-12):
+    if not (math.isclose(value, logged, rel_tol=REPRODUCE_TOLERANCE, abs_tol=1e-12)
+            or math.isnan(value) and math.isnan(logged)):
         return f"{where} gives {key} = {value:.6g}, test_metrics.json {logged:.6g}: not this test's"
     return value
 

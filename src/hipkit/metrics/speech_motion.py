@@ -134,12 +134,22 @@ class SpeechMotionCorrelation(Metric):
 
     def cross_correlation(self) -> tuple[torch.Tensor, torch.Tensor]:
         """(lags (2L + 1,) in seconds, pooled c(ℓ) (2L + 1,))."""
-        if self.pairs[0] == 0:
-            raise ValueError("SpeechMotionCorrelation: called before any update")
-        lags = torch.arange(-self.lag, self.lag + 1, dtype=torch.float64, device=self.pairs.device) / self.fps
-        return lags, self.products / self.pairs
+        return cross_correlation(self.products, self.pairs, self.fps)
 
     def compute(self) -> dict[str, torch.Tensor]:
-        lags, corr = self.cross_correlation()
-        peak = lags[corr.argmax()] if corr.max() > 0 else torch.full_like(lags[0], float("nan"))
-        return {"SpeechMotionCorr": corr[self.lag], "SpeechMotionLag": peak}
+        return speech_motion_values(self.products, self.pairs, self.fps)
+
+
+def cross_correlation(products: torch.Tensor, pairs: torch.Tensor, fps: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """Summed states (2L + 1,) each -> (lags (2L + 1,) in seconds, pooled c(ℓ) (2L + 1,))."""
+    if pairs[0] == 0:
+        raise ValueError("SpeechMotionCorrelation: called before any update")
+    lag = (len(pairs) - 1) // 2
+    return torch.arange(-lag, lag + 1, dtype=torch.float64, device=pairs.device) / fps, products / pairs
+
+
+def speech_motion_values(products: torch.Tensor, pairs: torch.Tensor, fps: float) -> dict[str, torch.Tensor]:
+    """Summed states -> {"SpeechMotionCorr": c(0), "SpeechMotionLag": peak lag in seconds, NaN without a c > 0}."""
+    lags, corr = cross_correlation(products, pairs, fps)
+    peak = lags[corr.argmax()] if corr.max() > 0 else torch.full_like(lags[0], float("nan"))
+    return {"SpeechMotionCorr": corr[(len(corr) - 1) // 2], "SpeechMotionLag": peak}

@@ -15,7 +15,9 @@ counts; the others a float64 numerator and denominator), so the value of a list 
 ``files`` is in test order (dataset order) and holds what each file alone added (float64 CPU tensors): summing
 every file's states in that order reproduces the logged totals bit for bit. Kept are the metrics whose value is
 known from their states: ``ratio`` = a ``SumRatio`` (numerator / denominator), ``fgd`` = ``FGD`` (mean and
-covariance from the sums, then the Fréchet distance in ``mode``). A file is one test batch holding one dataset item
+covariance from the sums, then the Fréchet distance in ``mode``), ``speech_motion`` = ``SpeechMotionCorrelation``
+(per-lag sums; one key per value it logs, ``test/SpeechMotionCorr`` and ``test/SpeechMotionLag``, each with the
+metric's states and ``{"output": ..., "fps": ...}`` in its spec). A file is one test batch holding one dataset item
 (BEAT's whole-file test batches), named by the dataset's ``tracks[i].name`` (``item<i>`` without one).
 """
 from __future__ import annotations
@@ -32,19 +34,23 @@ from torchmetrics import Metric
 from hipkit.atomic import atomic_path
 from hipkit.metrics.fgd import FGD
 from hipkit.metrics.ratio import SumRatio
+from hipkit.metrics.speech_motion import SpeechMotionCorrelation, speech_motion_values
 
 FILE_NAME = "test_file_states.pt"
 FORMAT = 1
 States = dict[str, torch.Tensor]  # {state name: tensor} of one metric
 
 
-def recompute_spec(metric: Metric) -> dict | None:
-    """How ``metric``'s value follows from its summed states ({"kind": ...}), or None when that is not known."""
+def recompute_specs(name: str, metric: Metric) -> dict[str, dict]:
+    """{logged name: how its value follows from ``metric``'s summed states}; {} when that is not known."""
     if type(metric).compute is FGD.compute:
-        return {"kind": "fgd", "mode": metric.mode}
+        return {name: {"kind": "fgd", "mode": metric.mode}}
     if type(metric).compute is SumRatio.compute:
-        return {"kind": "ratio"}
-    return None
+        return {name: {"kind": "ratio"}}
+    if type(metric).compute is SpeechMotionCorrelation.compute:
+        return {output: {"kind": "speech_motion", "output": output, "fps": float(metric.fps)}
+                for output in ("SpeechMotionCorr", "SpeechMotionLag")}
+    return {}
 
 
 class _StatesOnly(nn.Module):
@@ -70,8 +76,10 @@ def metric_value(spec: dict, states: States) -> float:
         metric: Metric = FGD(_StatesOnly(int(states["real_sum"].shape[0])), mode=spec["mode"])
     elif spec["kind"] == "ratio":
         metric = _Ratio()
+    elif spec["kind"] == "speech_motion":
+        return float(speech_motion_values(states["products"], states["pairs"], spec["fps"])[spec["output"]])
     else:
-        raise ValueError(f"unknown metric kind {spec['kind']!r}; known: fgd, ratio")
+        raise ValueError(f"unknown metric kind {spec['kind']!r}; known: fgd, ratio, speech_motion")
     for name, value in states.items():
         setattr(metric, name, value)
     return float(type(metric).compute(metric))  # the class's compute: torchmetrics' wrapper wants an update first
@@ -89,9 +97,10 @@ class FileStates:
                         prefix: str) -> FileStates:
         """From ``files`` = {file name: {metric name: states}} of the evaluation's ``metrics``; keys get ``prefix``
         (the logged name, e.g. ``test/FGD``); metrics without a recompute spec are left out."""
-        specs = {name: spec for name, metric in metrics.items() if (spec := recompute_spec(metric)) is not None}
-        return cls({prefix + name: spec for name, spec in specs.items()},
-                   {file: {prefix + name: states for name, states in per_metric.items() if name in specs}
+        outputs = {prefix + key: (name, spec) for name, metric in metrics.items()
+                   for key, spec in recompute_specs(name, metric).items()}
+        return cls({key: spec for key, (_, spec) in outputs.items()},
+                   {file: {key: per_metric[name] for key, (name, _) in outputs.items() if name in per_metric}
                     for file, per_metric in files.items()})
 
     def summed(self, key: str, names: Sequence[str]) -> States:
