@@ -11,6 +11,7 @@ metrics:
   - {name: SRGR, key: test/SRGR, better: higher}
   - {name: Diversity, key: test/Diversity, better: higher}
   - {name: BeatAlign, key: test/BeatAlign, better: higher}
+  - {name: SpeechMotionCorr, key: test/SpeechMotionCorr, better: higher}   # hipkit's measure, not in the paper
 reference: camn
 variants:
   - name: s2g
