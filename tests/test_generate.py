@@ -168,7 +168,8 @@ def test_bad_inputs_give_clear_errors_and_leave_nothing(ckpt, run, tmp_path):
     lone.write_bytes(ckpt.read_bytes())
     _expect(ValueError, "no config.yaml", ckpt=lone, audio=good, **common)
     (tmp_path / "bad.yaml").write_text("model: {class_path: os.system, init_args: {command: 'echo pwned'}}")
-    _expect(ValueError, "cannot build a hipkit System", ckpt=ckpt, audio=good, config=tmp_path / "bad.yaml", **common)
+    _expect(ValueError, "cannot build a hipkit System", ckpt=ckpt, audio=good,
+            run_config=tmp_path / "bad.yaml", **common)
     assert not out.exists()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out")]  # no staging folder left
 
@@ -199,6 +200,7 @@ def test_cli_help_lists_the_arguments(capsys):
     assert "BEAT speaker id" in text
 
 
+
 def test_wandb_run_holds_the_video_and_the_face_curves(ckpt, tmp_path, wandb_offline):
     from wandb_records import offline_runs
 
@@ -217,3 +219,120 @@ def test_wandb_run_holds_the_video_and_the_face_curves(ckpt, tmp_path, wandb_off
     assert {key for _, key, _ in table["data"]} == {"jawOpen", "mouthSmileLeft", "browInnerUp", "eyeBlinkLeft"}
     assert len(table["data"]) == 4 * GestureBundle.load(written["npz"]).face.shape[0]
 
+
+def test_evaluate_scores_the_folder_generate_writes_against_beats_own_files(run, ckpt, tmp_path, capsys):
+    """generate -> evaluate on a take of the embedded corpus: the npz (``pose141``) and the BVH + face JSON give
+    the same scores; the model's 51 blendshapes are matched by name to the 52 of the corpus' JSON."""
+    import json
+
+    from hipkit.evaluate import evaluate
+
+    wav = sorted((run.parents[1] / "corpus").glob("*/*.wav"))[0]
+    gt = wav.parent
+    assert len(read_face_json(wav.with_suffix(".json")).names) == 52
+    out = tmp_path / "out"
+    generate(ckpt, wav, out, video=False)
+    from_npz = evaluate(out, gt)
+    assert set(from_npz) == {"L1Diversity", "LAD", "FAD"}  # BeatAlign: the takes are shorter than its 10 s start
+    (out / f"{wav.stem}.npz").unlink()
+    from_files = evaluate(out, gt)
+    assert from_files == pytest.approx(from_npz, rel=1e-3)
+    main(["evaluate", "--pred", str(out), "--gt", str(gt), "--metrics", "[LAD, FAD]"])
+    assert json.loads(capsys.readouterr().out) == pytest.approx({k: from_files[k] for k in ("LAD", "FAD")})
+
+
+INTERRUPTING = """
+import os, signal, subprocess, sys
+from hipkit.export import render
+
+class Encoder(subprocess.Popen):  # the Ctrl-C arrives while the 3rd frame goes to ffmpeg
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        pipe, count = self.stdin, [0]
+        if pipe is None:  # not the encoder
+            return
+
+        class Pipe:
+            def write(self, data):
+                count[0] += 1
+                if count[0] == 3:
+                    os.killpg(0, signal.SIGINT) if sys.argv[1] == "group" else os.kill(os.getpid(), signal.SIGINT)
+                return pipe.write(data)
+
+            def close(self):
+                pipe.close()
+
+        self.stdin = Pipe()
+
+render.subprocess.Popen = Encoder
+from hipkit.cli import main
+main(sys.argv[2:])
+"""
+
+
+@pytest.mark.parametrize("target", ["process", "group"])
+def test_ctrl_c_while_rendering_ends_with_one_line_and_leaves_out_as_it_was(ckpt, tmp_path, target):
+    """SIGINT to the generate process alone (before: a hang, ffmpeg waiting on its stdin) or to its process group
+    (before: a traceback 'ffmpeg failed with code 255'): exit 130, one line, ``out/`` unchanged, no staging folder."""
+    import os
+    import subprocess
+    import sys
+
+    audio, out = tmp_path / "talk.wav", tmp_path / "out"
+    sf.write(audio, speech(2.0), 16000)
+    out.mkdir()
+    (out / "talk.bvh").write_text("the previous take")
+    (tmp_path / "interrupt.py").write_text(INTERRUPTING)
+    ended = subprocess.run([sys.executable, str(tmp_path / "interrupt.py"), target, "generate", "--ckpt", str(ckpt),
+                            "--audio", str(audio), "--out", str(out)], capture_output=True, text=True, timeout=300,
+                           start_new_session=True, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    assert ended.returncode == 130, ended.stderr
+    assert ended.stderr.strip().splitlines()[-1] == "hipkit generate: interrupted"
+    assert "Traceback" not in ended.stderr and "ffmpeg" not in ended.stderr
+    assert [p.name for p in out.iterdir()] == ["talk.bvh"] and (out / "talk.bvh").read_text() == "the previous take"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["interrupt.py", "out", "talk.wav"]
+
+
+def test_a_killed_runs_staging_folder_is_removed_by_the_next_run(ckpt, tmp_path):
+    import os
+
+    audio = tmp_path / "talk.wav"
+    sf.write(audio, speech(1.0), 16000)
+    dead, legacy, running = (tmp_path / f".out.partial-{tag}" for tag in (f"{2**22 + 1}-x1", "k2j3h",
+                                                                          f"{os.getppid()}-y2"))
+    for folder in (dead, legacy, running):
+        folder.mkdir()
+        (folder / "talk.bvh").write_text("half written")
+    generate(ckpt, audio, tmp_path / "out", video=False)
+    assert not dead.exists() and not legacy.exists()  # killed (no such process) or written before pids were kept
+    assert running.exists()  # its process still runs: not ours to remove
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["talk.bvh", "talk.json", "talk.npz"]
+
+
+def test_loading_a_system_warns_nothing(ckpt):
+    """Lightning's six 'Attribute ... is an instance of nn.Module' warnings (HIP's components) are not shown."""
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        load_system(ckpt)
+    assert [str(w.message) for w in caught] == []
+
+
+def test_run_config_is_honoured_and_a_config_that_is_not_generates_is_an_error(run, ckpt, tmp_path, capsys):
+    """``--run_config`` builds the system of a checkpoint that lies away from its run; ``--config`` (before: taken
+    and silently dropped) is jsonargparse's file of generate arguments, so a missing or foreign file fails."""
+    audio, out = tmp_path / "talk.wav", tmp_path / "out"
+    sf.write(audio, speech(1.0), 16000)
+    lone = tmp_path / "lone" / "last.ckpt"
+    lone.parent.mkdir()
+    lone.write_bytes(ckpt.read_bytes())
+    args = ["generate", "--ckpt", str(lone), "--audio", str(audio), "--out", str(out), "--video", "false"]
+    main([*args, "--run_config", str(run / "config.yaml")])
+    assert sorted(p.name for p in out.iterdir()) == ["talk.bvh", "talk.json", "talk.npz"]
+    capsys.readouterr()
+    for config, expected in [(tmp_path / "missing.yaml", "missing.yaml"), (run / "config.yaml", "model")]:
+        with pytest.raises(SystemExit) as stop:
+            main([*args, "--config", str(config)])
+        assert str(stop.value).startswith("hipkit generate: ") and expected in str(stop.value)
+        assert len(str(stop.value).splitlines()) <= 2

@@ -13,11 +13,13 @@ Fidelity notes:
   used. Joints outside BEAT-141 are at rest, the root at its OFFSET (the model predicts no root translation).
 - Output folder: a new or empty ``out`` is replaced by the staging folder in one rename; into an existing folder
   the finished files are moved one by one (``os.replace``), so each file is complete but a crash between two moves
-  can leave a mix of old and new takes of the same stem.
+  can leave a mix of old and new takes of the same stem. The staging folder ``.<out>.partial-<pid>-*`` is removed
+  on any failure or Ctrl-C; one left by a killed process (its pid gone) is removed by the next run into ``out``.
 - Silence is an error: a file whose peak amplitude is below -60 dBFS (1e-3) holds no speech to gesture to.
 """
 from __future__ import annotations
 
+import glob
 import os
 import shutil
 import tempfile
@@ -65,6 +67,24 @@ def check_audio(wave: np.ndarray, path: Path, fps: float) -> None:
                          "give a recording of speech")
 
 
+def remove_stale_staging(out: Path) -> None:
+    """Delete the staging folders next to ``out`` of earlier runs whose process no longer exists (killed)."""
+    for folder in out.parent.glob(f".{glob.escape(out.name)}.partial-*"):
+        pid = folder.name.rpartition(".partial-")[2].split("-")[0]
+        if not pid.isdigit() or int(pid) == os.getpid() or not _alive(int(pid)):
+            shutil.rmtree(folder, ignore_errors=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
+
+
 def publish(staging: Path, out: Path) -> None:
     """Move the complete files of ``staging`` into ``out`` (a rename when ``out`` is new or empty)."""
     if not out.exists() or (out.is_dir() and not any(out.iterdir())):
@@ -88,7 +108,7 @@ def generate(
     video: bool = True,
     chunk_seconds: float = 60.0,
     overlap_seconds: float = 4.0,
-    config: Path | None = None,
+    run_config: Path | None = None,
     wandb: bool = False,
 ) -> dict[str, Path]:
     """Generate gestures and face animation for a speech recording with a model trained by ``hipkit fit``.
@@ -107,7 +127,8 @@ def generate(
         video: also render an MP4 preview with the audio track.
         chunk_seconds: length of the chunks long audio is generated in (memory is bounded by one chunk).
         overlap_seconds: overlap of consecutive chunks, crossfaded linearly.
-        config: the run's config.yaml (default: found next to or above ckpt).
+        run_config: the run's config.yaml (default: found next to or above ckpt; not ``--config``, which is
+            jsonargparse's YAML file of these arguments).
         wandb: also log the MP4 and the face curves to a wandb run (``hipkit.wandb_runs.log_take``; files in
             ``out/wandb/``, offline unless ``WANDB_MODE`` says otherwise).
     """
@@ -117,7 +138,7 @@ def generate(
         raise ValueError(f"{out}: exists and is not a folder; give a folder for the outputs")
     if not 0 <= overlap_seconds < chunk_seconds:
         raise ValueError(f"need 0 <= overlap_seconds < chunk_seconds, got {overlap_seconds} and {chunk_seconds}")
-    loaded = load_system(ckpt, config)
+    loaded = load_system(ckpt, run_config)
     fps = float(loaded.data["pose_fps"])
     speaker_class = speaker_index(speaker, loaded.data["speaker_ids"])
     wave = load_wave(audio, SAMPLE_RATE)
@@ -131,7 +152,8 @@ def generate(
                 "speaker": speaker_class + 1, "emotion": emotion.lower(), "skeleton": template_source,
                 "text": str(text or textgrid or "")}
     out.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.partial-"))
+    remove_stale_staging(out)
+    staging = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.partial-{os.getpid()}-"))
     try:
         os.chmod(staging, 0o755)  # mkdtemp's 0o700 would become out's mode
         written = export_take(staging, audio.stem, motion.pose_deg, fps, template, face=motion.face,
