@@ -3,6 +3,7 @@ import torch
 
 from hipkit.components.enhancer import BlendedLinear, PeriodicEnhancer
 from hipkit.components.periodicity import PhaseParameters
+from hipkit.data.skeleton import split_body_hands
 
 
 def test_blended_linear_applies_the_weight_blended_matrix():
@@ -95,3 +96,21 @@ def test_which_gates_are_unchanged_when_a_whole_cycle_is_added_to_the_phase(gate
     assert all(torch.allclose(weights, w, atol=1e-5) == invariant for w in shifted)
     if gate_input == "symbols_circular":
         assert enhancer.gate[1].in_features == 15
+
+
+def test_body_and_hands_mixtures_write_their_own_channels_and_default_is_one_mixture():
+    torch.manual_seed(0)
+    whole = PeriodicEnhancer(7, channels=3, experts=4, gate_hidden=8, expert_hidden=8)
+    assert whole.mixtures == "whole" and not hasattr(whole, "hand_gate")  # the paper's one E_w and one D_w
+    assert whole.experts[-1].weight.shape == (4, 8, 141)
+    parts = PeriodicEnhancer(7, channels=3, experts=4, gate_hidden=8, expert_hidden=8, mixtures="body_hands").eval()
+    assert parts.experts[-1].weight.shape == (4, 8, 27) and parts.hand_experts[-1].weight.shape == (4, 8, 114)
+    with torch.no_grad():  # silence the hands' mixture: only the body channels of the element may move
+        parts.hand_experts[-1].weight.zero_()
+        parts.hand_experts[-1].bias.zero_()
+    element, params = parts(torch.randn(2, 5, 7))
+    body, hands = split_body_hands(element)
+    assert element.shape == (2, 5, 141) and params.A.shape == (2, 5, 3)
+    assert torch.all(hands == 0) and torch.all(body.abs().sum(-1) > 0)
+    with pytest.raises(ValueError, match="mixtures must be 'whole' or 'body_hands'"):
+        PeriodicEnhancer(7, mixtures="body_hands", out_dim=30)

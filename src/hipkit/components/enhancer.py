@@ -15,6 +15,10 @@ Choices and fidelity notes (HIP §III-D eq. 11; AI4Animation's weight-blended ex
   gate is unchanged under S -> S + 1, as the wrapped parameter loss is), ``"phase"`` = S only (the HIP release),
   ``"manifold"`` = [A sin 2pi S, A cos 2pi S] (DeepPhase). ``"symbols"`` and ``"phase"`` see raw S: nothing keeps a
   predicted S inside the range seen in training over a long input.
+- Mixtures ``mixtures``: ``"whole"`` (default) = one gate and one expert stack for the whole 141-d pose, as the paper
+  describes one E_w and one D_w whose periodic elements are combined with both the body and the hand output;
+  ``"body_hands"`` = a gate and an expert stack for the body (27) and another for the hands (114), both reading the
+  same predicted parameters, their outputs merged into the 141 layout (``merge_body_hands``).
 - The periodic decoder is a (default bidirectional, directions summed) one-layer LSTM + Linear -> 4N, predicting all T
   frames at once ("multiple-frame periodic signals are simultaneously predicted").
 - Gradient path (not stated in the paper): by default (``detach_features=True``) the parameter loss trains only the
@@ -35,7 +39,7 @@ from torch import nn
 
 from hipkit.components.base import Component
 from hipkit.components.periodicity import PhaseParameters
-from hipkit.data.skeleton import POSE_DIM
+from hipkit.data.skeleton import BODY_DIM, HANDS_DIM, POSE_DIM, merge_body_hands
 
 
 class BlendedLinear(nn.Module):
@@ -69,8 +73,12 @@ class PeriodicEnhancer(Component):
         gate_input: Literal["symbols", "symbols_circular", "phase", "manifold"] = "symbols",
         out_dim: int = POSE_DIM,
         detach_features: bool = True,
+        mixtures: Literal["whole", "body_hands"] = "whole",
     ) -> None:
         super().__init__()
+        if mixtures not in ("whole", "body_hands") or (mixtures == "body_hands" and out_dim != POSE_DIM):
+            raise ValueError(f"mixtures must be 'whole' or 'body_hands' (the latter with out_dim {POSE_DIM}), got "
+                             f"{mixtures!r} with out_dim {out_dim}")
         gate_dims = {"symbols": 4 * channels, "symbols_circular": 5 * channels, "phase": channels,
                      "manifold": 2 * channels}
         if gate_input not in gate_dims:
@@ -79,14 +87,31 @@ class PeriodicEnhancer(Component):
         self.detach_features = detach_features
         self.periodic_decoder = nn.LSTM(in_dim, lstm_hidden, batch_first=True, bidirectional=bidirectional)
         self.parameter_head = nn.Linear(lstm_hidden, 4 * channels)
-        self.gate = nn.Sequential(
-            nn.Dropout(dropout), nn.Linear(gate_dims[gate_input], gate_hidden), nn.ELU(),
+        self.mixtures = mixtures
+        first = out_dim if mixtures == "whole" else BODY_DIM  # the whole pose, or the body
+        self.gate, self.experts = self._mixture(gate_dims[gate_input], gate_hidden, experts, expert_hidden, first,
+                                                dropout)
+        if mixtures == "body_hands":
+            self.hand_gate, self.hand_experts = self._mixture(gate_dims[gate_input], gate_hidden, experts,
+                                                              expert_hidden, HANDS_DIM, dropout)
+        self.dropout = nn.Dropout(dropout)
+
+    def _mixture(self, gate_dim: int, gate_hidden: int, experts: int, expert_hidden: int, out_dim: int,
+                 dropout: float) -> tuple[nn.Sequential, nn.ModuleList]:
+        """A gate (3 FC, softmax over the experts) and its expert stack (3 blended layers ending at ``out_dim``)."""
+        gate = nn.Sequential(
+            nn.Dropout(dropout), nn.Linear(gate_dim, gate_hidden), nn.ELU(),
             nn.Dropout(dropout), nn.Linear(gate_hidden, gate_hidden), nn.ELU(),
             nn.Dropout(dropout), nn.Linear(gate_hidden, experts), nn.Softmax(dim=-1),
         )
-        sizes = [in_dim, expert_hidden, expert_hidden, out_dim]
-        self.experts = nn.ModuleList(BlendedLinear(experts, a, b) for a, b in zip(sizes[:-1], sizes[1:]))
-        self.dropout = nn.Dropout(dropout)
+        sizes = [self.in_dim, expert_hidden, expert_hidden, out_dim]
+        return gate, nn.ModuleList(BlendedLinear(experts, a, b) for a, b in zip(sizes[:-1], sizes[1:]))
+
+    def _stacks(self) -> list[tuple[nn.Sequential, nn.ModuleList]]:
+        """[(gate, experts)]: the whole pose's, or the body's then the hands'."""
+        if self.mixtures == "whole":
+            return [(self.gate, self.experts)]
+        return [(self.gate, self.experts), (self.hand_gate, self.hand_experts)]
 
     def predict_parameters(self, h: torch.Tensor) -> PhaseParameters:
         """h^fus (B, T, in_dim) -> predicted per-frame PhaseParameters (B, T, N) each."""
@@ -96,23 +121,26 @@ class PeriodicEnhancer(Component):
             out = forward + backward
         return PhaseParameters.unstack(self.parameter_head(out))
 
-    def gate_weights(self, params: PhaseParameters) -> torch.Tensor:
-        """PhaseParameters (B, T, N) each -> expert weights (B, T, E), summing to 1."""
+    def gate_weights(self, params: PhaseParameters, gate: nn.Sequential | None = None) -> torch.Tensor:
+        """PhaseParameters (B, T, N) each -> expert weights (B, T, E) of ``gate`` (default the first), summing to 1."""
         features = {"symbols": params.stack, "symbols_circular": params.circular, "phase": lambda: params.S,
                     "manifold": params.manifold}[self.gate_input]
-        return self.gate(features())
+        return (gate or self.gate)(features())
 
     def forward(self, h: torch.Tensor) -> tuple[torch.Tensor, PhaseParameters]:
         if h.ndim != 3 or h.shape[-1] != self.in_dim:
             raise ValueError(f"PeriodicEnhancer expects h^fus (B, T, {self.in_dim}), got {tuple(h.shape)}")
         params = self.predict_parameters(h)
-        weights = self.gate_weights(params).flatten(0, 1)
-        x = h.flatten(0, 1)
-        for i, layer in enumerate(self.experts):
-            x = layer(self.dropout(x), weights)
-            if i < len(self.experts) - 1:
-                x = nn.functional.elu(x)
-        return x.reshape(*h.shape[:2], -1), params
+        elements = []
+        for gate, experts in self._stacks():
+            weights = self.gate_weights(params, gate).flatten(0, 1)
+            x = h.flatten(0, 1)
+            for i, layer in enumerate(experts):
+                x = layer(self.dropout(x), weights)
+                if i < len(experts) - 1:
+                    x = nn.functional.elu(x)
+            elements.append(x.reshape(*h.shape[:2], -1))
+        return (elements[0] if len(elements) == 1 else merge_body_hands(*elements)), params
 
     @staticmethod
     def loss(predicted: PhaseParameters, target: PhaseParameters) -> torch.Tensor:
