@@ -169,6 +169,26 @@ def test_lightning_loop_logs_val_loss(tmp_path):
     assert predictions[0]["pose"].shape == (1, 12, 141)
 
 
+def test_a_checkpoint_holds_no_modules_and_loads_with_weights_only(tmp_path):
+    import lightning as L
+
+    model = make_hip()
+    assert dict(model.hparams) == {"face_checkpoint": None, "pd_checkpoint": None, "velocity_weight": 1.0,
+                                   "parameter_weight": 1.0, "pd_targets": "clip", "metrics_mode": "official"}
+    loader = torch.utils.data.DataLoader([random_batch(b=1, seed=0)], batch_size=None)
+    trainer = L.Trainer(max_steps=1, logger=False, enable_checkpointing=False, enable_progress_bar=False,
+                        enable_model_summary=False, default_root_dir=tmp_path)
+    trainer.fit(model, loader)
+    trainer.save_checkpoint(tmp_path / "hip.ckpt")
+    checkpoint = torch.load(tmp_path / "hip.ckpt", weights_only=True)  # modules in the hparams would fail here
+    assert checkpoint["hyper_parameters"] == dict(model.hparams)
+    fresh = make_hip(seed=1)
+    fresh.load_state_dict(checkpoint["state_dict"])
+    batch = random_batch(b=1, seed=3)
+    model.eval(), fresh.eval()
+    torch.testing.assert_close(fresh(batch)["pose"], model(batch)["pose"])
+
+
 def test_config_with_short_class_names_instantiates_an_ablation():
     from jsonargparse import ArgumentParser
 

@@ -60,7 +60,7 @@ class HIP(System):
         metrics_mode: Literal["official", "corrected"] = "official",
     ) -> None:
         super().__init__(fgd=fgd, metrics_mode=metrics_mode)
-        self.save_hyperparameters()
+        self.save_hyperparameters(ignore=["fusion", "body", "hands", "face", "pd", "enhancer", "optimizer", "fgd"])
         if (pd is None) != (enhancer is None):
             raise ValueError("HIP needs both pd and enhancer (P on) or neither (P off); the enhancer learns PD targets")
         if pd_targets not in ("clip", "sliding"):
