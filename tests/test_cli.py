@@ -61,6 +61,13 @@ def test_recipe_errors_are_one_line_naming_the_file_and_key(tmp_path, capsys):
     message = fails(["fit", "--config", toy_recipe(tmp_path, "model:\n  class_path: HIPP\n")], capsys)
     assert message.startswith("hipkit fit: class_path of model: unknown systems 'HIPP'. Valid names (closest first): "
                               "HIP, "), message
+    nested = "model:\n  class_path: HIP\n  init_args:\n    body:\n      class_path: BodyDecodr\n"
+    message = fails(["fit", "--config", toy_recipe(tmp_path, nested)], capsys)
+    assert "class_path of model.init_args.body: unknown component 'BodyDecodr'. Valid names (closest first): " \
+           "BodyDecoder, " in message, message
+    value = nested.replace("BodyDecodr", "BodyDecoder\n      init_args: {hidden: abc}")
+    message = fails(["fit", "--config", toy_recipe(tmp_path, value)], capsys)
+    assert "hipkit fit: model.init_args.body.init_args.hidden: Expected a <class 'int'>. Got value: abc" in message
     message = fails(["fit", "--config", toy_recipe(tmp_path, "trainer:\n  max_epochs: 2\n  max_epoch: 3\n")], capsys)
     assert message.startswith("hipkit fit: ") and "max_epoch" in message
     broken = "trainer:\n  max_epochs: 2\nmodel:\n  class_path: HIP\n   init_args: {}\n"
