@@ -73,3 +73,19 @@ def test_a_corrupt_last_checkpoint_alone_is_one_clear_error(tmp_path, capsys):
     message = str(stop.value)
     assert message.startswith(f"hipkit fit: {last}: unreadable checkpoint (") and "delete it to restart" in message
     assert len(message.splitlines()) <= 2 and last.is_file()
+
+
+@pytest.mark.slow
+def test_the_hip_recipe_resumed_at_an_epoch_boundary_ends_as_the_uninterrupted_run(tmp_path):
+    """hip_full shrunk (validation every epoch, dropout, the PD's random window pivots, shuffled windows): 3 epochs
+    in one go and 1 + 2 resumed give the same weights and test metrics (about 100 s on 2 busy cores)."""
+    from shrink import tiny_args
+
+    recipe = Path(__file__).resolve().parents[1] / "recipes" / "hip_full.yaml"
+    args = tiny_args(tmp_path)
+    args[args.index("--trainer.max_steps") + 1] = "-1"
+    for run, epochs in (("whole", 3), ("resumed", 1), ("resumed", 3)):
+        main(["fit", "--config", str(recipe), *args, "--trainer.limit_val_batches", "1", "--run_name", run,
+              "--trainer.max_epochs", str(epochs)])
+    whole, resumed = result("whole"), result("resumed")
+    assert resumed[0] == whole[0] and same_weights(resumed[1], whole[1])
