@@ -5,8 +5,6 @@
   It is read with ``yaml.safe_load``; only its ``model`` and ``data.init_args.audio_encoder`` sections are used and
   jsonargparse instantiates them with types ``System`` and ``AudioEncoder | None``, so a ``class_path`` naming
   anything else is rejected (no other config content is imported or executed).
-- Lightning's warnings that a system's init args are ``nn.Module`` instances (``save_hyperparameters``; one per
-  component, six for HIP) are silenced while building: the weights come from the checkpoint, the hparams are unused.
 - Init args named ``*_checkpoint`` (pre-trained stage files, e.g. HIP's ``face_checkpoint``) are dropped: the
   system checkpoint's state dict already holds those weights, and the files need not exist where one generates.
 - The checkpoint is read with ``torch.load(weights_only=True)`` and must carry ``state_dict`` and ``hipkit_data``
@@ -15,7 +13,6 @@
 from __future__ import annotations
 
 import pickle
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -102,9 +99,7 @@ def build_from_config(config_path: Path) -> tuple[System, AudioEncoder, Path | N
     try:
         parsed = parser.parse_object({"model": _without_stage_files(config["model"]),
                                       "audio_encoder": data_args.get("audio_encoder")})
-        with warnings.catch_warnings():
-            warnings.filterwarnings("ignore", message=r"Attribute '\w+' is an instance of `nn.Module`")
-            built = parser.instantiate_classes(parsed)
+        built = parser.instantiate_classes(parsed)
     except Exception as error:  # noqa: BLE001 - jsonargparse and constructors raise many kinds; all are config faults
         raise ValueError(f"{config_path}: cannot build a hipkit System from its 'model' section "
                          f"(model.class_path {config['model'].get('class_path')!r}): {error}") from None
