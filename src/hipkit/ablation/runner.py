@@ -17,7 +17,8 @@ write and print the results table.
   changed since, the runner stops before running anything rather than skip or resume a run of another config.
 - wandb: each child gets ``WANDB_RUN_GROUP=<plan>``, ``WANDB_JOB_TYPE=ablation``, ``WANDB_TAGS=<plan>,<variant>``
   (wandb reads them in ``wandb.init``; the run's name is its run name ``<plan>/<variant>``); at the end a run of
-  job type ``ablation-summary`` logs the results table. ``WANDB_MODE`` (offline by default) is honoured.
+  job type ``ablation-summary`` logs the results table and the claims' verdicts. ``WANDB_MODE`` (offline by
+  default) is honoured.
 """
 from __future__ import annotations
 
@@ -33,7 +34,7 @@ from pathlib import Path
 
 import yaml
 
-from hipkit.ablation.claims import judge
+from hipkit.ablation import claims
 from hipkit.ablation.plan import Plan, PlanError, Variant, load_plan
 from hipkit.ablation.reuse import find_twin, reuse, run_key, write_key
 from hipkit.ablation.table import METRICS_FILE, Row, collect, flat_rows, write_results
@@ -137,15 +138,20 @@ def run_variant(command: list[str], env: dict[str, str], run_dir: Path) -> int:
         return subprocess.run(command, env=env, stdout=log, stderr=subprocess.STDOUT).returncode
 
 
-def log_summary(plan: Plan, rows: list[Row], folder: Path) -> None:
-    """One wandb run (job type ``ablation-summary``, group = plan) holding the results table."""
+def log_summary(plan: Plan, rows: list[Row], folder: Path, verdicts: list) -> None:
+    """One wandb run (job type ``ablation-summary``, group = plan) holding the results table and, when the plan has
+    claims, the claims' verdicts (``claims.as_json``)."""
     import wandb
 
     os.environ.setdefault("WANDB_MODE", "offline")
     columns, data = flat_rows(plan, rows)
+    tables = {"results": wandb.Table(columns=columns, data=data)}
+    if verdicts:
+        judged = claims.as_json(verdicts)
+        tables["claims"] = wandb.Table(columns=list(judged[0]), data=[list(v.values()) for v in judged])
     with wandb.init(project=os.environ.get("WANDB_PROJECT", "hipkit"), group=plan.name, job_type="ablation-summary",
                     name=f"{plan.name}/results", dir=str(folder), reinit="create_new") as run:
-        run.log({"results": wandb.Table(columns=columns, data=data)})
+        run.log(tables)
 
 
 def _select(plan: Plan, only: list[str] | None) -> list[Variant]:
@@ -229,8 +235,9 @@ def ablate(plan: Path, dry_run: bool = False, only: list[str] | None = None, see
             future.result()
     run_dirs = {v.name: [root / n for n, _ in run_names(plan, v, seeds)] for v in plan.variants}
     rows = collect(plan, run_dirs, failures)
-    print(write_results(plan, rows, folder, seeds, judge(plan, rows, run_dirs)), flush=True)
-    log_summary(plan, rows, folder)
+    verdicts = claims.judge(plan, rows, run_dirs)
+    print(write_results(plan, rows, folder, seeds, verdicts), flush=True)
+    log_summary(plan, rows, folder, verdicts)
     if failures:
         raise SystemExit(f"hipkit ablate: {len(failures)} variant(s) failed: "
                          f"{', '.join(f'{n} (exit {c})' for n, c in failures.items())}; see their {LOG_FILE}; "
