@@ -89,3 +89,25 @@ def test_the_hip_recipe_resumed_at_an_epoch_boundary_ends_as_the_uninterrupted_r
               "--trainer.max_epochs", str(epochs)])
     whole, resumed = result("whole"), result("resumed")
     assert resumed[0] == whole[0] and same_weights(resumed[1], whole[1])
+
+
+def test_a_killed_stage_resumes_to_the_uninterrupted_stage(tmp_path, monkeypatch):
+    """The toy's stages train on shuffled data, so a stage resumed without its generators would end elsewhere."""
+    recipe = json.loads(json.dumps(RECIPE))
+    recipe["stages"]["encoder"]["max_epochs"] = 4  # 4 steps per epoch: step 9 is in the third epoch
+    path = tmp_path / "toy.yaml"
+    path.write_text(yaml.safe_dump(recipe))
+
+    def encoder_weights(runs: Path) -> dict:
+        (folder,) = (runs / ".stages").glob("encoder-*")
+        return torch.load(folder / "weights.pt", weights_only=True)
+
+    monkeypatch.setenv("HIPKIT_RUNS", str(tmp_path / "whole"))
+    main(["fit", "--config", str(path)])
+    monkeypatch.setenv("HIPKIT_RUNS", str(tmp_path / "killed"))
+    monkeypatch.setenv("TOY_FAIL_AT_STEP", "9")  # the fgd stage's 8 steps end before it: the encoder is killed
+    with pytest.raises((KeyboardInterrupt, SystemExit)):
+        main(["fit", "--config", str(path)])
+    assert not list((tmp_path / "killed" / ".stages").glob("encoder-*/stage.json"))
+    main(["fit", "--config", str(path)])
+    assert same_weights(encoder_weights(tmp_path / "killed"), encoder_weights(tmp_path / "whole"))

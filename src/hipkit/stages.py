@@ -1,7 +1,8 @@
 """Content-addressed stage cache: components the paper trains before the system (PD, face generator, FGD
 autoencoder) are trained once per (component config, data config, stage trainer settings, seed) and reused.
 
-A stage lives in ``<cache>/<name>-<key>/``: ``last.ckpt`` while it trains (so a killed stage resumes),
+A stage lives in ``<cache>/<name>-<key>/``: ``last.ckpt`` while it trains (so a killed stage resumes exactly, its
+random generators included, or from its newest intact checkpoint when ``last.ckpt`` is corrupt: ``hipkit.resume``),
 ``weights.pt`` (a plain state dict, loaded with ``weights_only=True``) and ``stage.json`` once it is finished.
 ``weights.pt`` is written atomically before ``stage.json``, so a stage is either complete or resumable. Runs in
 parallel (``hipkit ablate --jobs``) take an exclusive lock on ``<cache>/.locks/<name>-<key>`` while they train or load a stage,
@@ -32,6 +33,7 @@ from lightning.pytorch.loggers import WandbLogger
 
 from hipkit.atomic import atomic_path, atomic_write_text
 from hipkit.csv_logger import AppendingCSVLogger
+from hipkit.resume import RandomState, resume_checkpoint
 from hipkit.runs import resumable_checkpoint, runs_root
 
 # DataModule settings that do not change what a stage learns.
@@ -103,8 +105,8 @@ def _train_or_load(name: str, component: L.LightningModule, build: Callable[[], 
         print(f"[stage {name}] reused {folder}", flush=True)
         return folder
     folder.mkdir(parents=True, exist_ok=True)
-    resume = folder / "last.ckpt"
-    print(f"[stage {name}] training -> {folder}" + (" (resuming)" if resume.is_file() else ""), flush=True)
+    resume = resume_checkpoint(folder)
+    print(f"[stage {name}] training -> {folder}" + (" (resuming)" if resume is not None else ""), flush=True)
     start = time.perf_counter()
     if seed is not None:
         L.seed_everything(seed, workers=True, verbose=False)
@@ -115,10 +117,10 @@ def _train_or_load(name: str, component: L.LightningModule, build: Callable[[], 
         trainer = L.Trainer(
             **{"logger": loggers, "enable_model_summary": False, **trainer_kwargs},
             default_root_dir=str(folder),
-            callbacks=[resumable_checkpoint(folder)],
+            callbacks=[resumable_checkpoint(folder), RandomState()],
         )
         try:
-            trainer.fit(learner, datamodule=datamodule, ckpt_path=str(resume) if resume.is_file() else None)
+            trainer.fit(learner, datamodule=datamodule, ckpt_path=None if resume is None else str(resume))
         finally:
             run_id = _finish(run)
     component.load_state_dict(learner.state_dict())
