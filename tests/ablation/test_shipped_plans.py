@@ -19,13 +19,17 @@ PAPER_DELTAS = {
 }
 
 
+HIPKIT_MEASURES = {"SpeechMotionCorr"}
+
+
 def test_every_plan_loads():
     names = sorted(p.stem for p in (ROOT / "ablations").glob("*.yaml"))
     assert names == ["table1", "table3", "table4", "table5"]
     for name in names:
         plan = load_plan(ROOT / "ablations" / f"{name}.yaml", check_files=False)
         assert plan.name == name
-        assert all(set(v.paper) == {m.name for m in plan.metrics} for v in plan.variants), name
+        official = {m.name for m in plan.metrics} - HIPKIT_MEASURES  # the paper has no value of hipkit's own
+        assert all(set(v.paper) == official for v in plan.variants), name
 
 
 @pytest.mark.parametrize("name", sorted(PAPER_DELTAS))
