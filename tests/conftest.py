@@ -16,13 +16,19 @@ def _isolated_runs(tmp_path, monkeypatch):
 @pytest.fixture
 def wandb_offline(monkeypatch):
     """wandb in offline mode for one test (read its runs back with ``wandb_records``); wandb reads its environment
-    when it sets up, once per process, so it is torn down before and after."""
+    when it sets up, once per process, so it is torn down before and after, and a run an earlier in-process fit left
+    open (Lightning's ``WandbLogger`` never finishes its run; a new one would reuse it) is finished first."""
     import wandb
+
+    def reset() -> None:
+        if wandb.run is not None:
+            wandb.finish()
+        wandb.teardown()
 
     monkeypatch.setenv("WANDB_MODE", "offline")
     monkeypatch.setenv("WANDB_SILENT", "true")
     for name in ("WANDB_RUN_GROUP", "WANDB_JOB_TYPE", "WANDB_TAGS", "WANDB_PROJECT"):
         monkeypatch.delenv(name, raising=False)
-    wandb.teardown()
+    reset()
     yield
-    wandb.teardown()
+    reset()

@@ -245,6 +245,8 @@ INTERRUPTING = """
 import os, signal, subprocess, sys
 from hipkit.export import render
 
+signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a terminal, even where the test runs in background
+
 class Encoder(subprocess.Popen):  # the Ctrl-C arrives while the 3rd frame goes to ffmpeg
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)

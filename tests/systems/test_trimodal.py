@@ -49,5 +49,5 @@ def test_diversity_regulariser_by_hand():
 
 def test_trimodal_recipe_instantiates(tmp_path):
     model = recipe_cli("trimodal", tmp_path).model
-    assert type(model) is Trimodal and model.adversarial_from_epoch == 1 and model.gru.hidden_size == 128
+    assert type(model) is Trimodal and model.adversarial_from_epoch == 10 and model.gru.hidden_size == 128
     assert isinstance(model.discriminator.rnn, torch.nn.GRU)
