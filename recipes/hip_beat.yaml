@@ -41,6 +41,7 @@ model:
         channels: 10
         non_periodic: true
         input: velocity
+        np_layers: 3   # "multiple convolutional and normalisation layers": two normalisation layers
         optimizer: {class_path: torch.optim.Adam, init_args: {lr: 5.0e-4}}
     enhancer:
       class_path: PeriodicEnhancer

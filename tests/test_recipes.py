@@ -69,7 +69,7 @@ def test_beat_recipe_is_the_papers_setting_and_builds_with_local_models(tmp_path
     assert data.audio_dim == 56 and type(data.audio_encoder).__name__ == "ContentEmotionFeatures"
     assert (data.batch_size, data.synthesize_if_missing) == (256, False)
     assert cli.trainer.max_epochs == 200 and all(m.conditions.words.embedding.num_embeddings == 5793 for m in (model.face, model.fusion))
-    assert model.pd.channels == 10
+    assert model.pd.channels == 10 and sum(isinstance(m, torch.nn.BatchNorm1d) for m in model.pd.non_periodic) == 2
     optimizer = model.configure_optimizers()
     optimizer = optimizer["optimizer"] if isinstance(optimizer, dict) else optimizer
     assert type(optimizer) is torch.optim.Adam and optimizer.defaults["lr"] == 5e-4
