@@ -78,6 +78,7 @@ def test_paired_bootstrap_resolves_a_shift_that_the_file_spread_would_hide():
     paired = stats.paired_bootstrap(stats.bootstrap_values(_files_mean(row), draws),
                                     stats.bootstrap_values(_files_mean(reference), draws), observed=-0.4983)
     assert paired.p == 0.0 and paired.resolved
+    assert type(paired.p) is float and type(paired.resolved) is bool  # written to results.json as they are
     unpaired = stats.bootstrap_values(_files_mean(reference), stats.resample_indices(len(reference), seed=1))
     other_draws = stats.paired_bootstrap(stats.bootstrap_values(_files_mean(row), draws), unpaired, observed=-0.4983)
     assert other_draws.p > 0.3  # independent draws of the two rows: the shift drowns in the spread

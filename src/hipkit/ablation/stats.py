@@ -34,7 +34,7 @@ class PValue:
 
     @property
     def resolved(self) -> bool:
-        return self.p is not None and self.p < ALPHA
+        return self.p is not None and bool(self.p < ALPHA)
 
 
 def mean(values: Sequence[float]) -> float | None:
@@ -98,4 +98,4 @@ def paired_bootstrap(row: np.ndarray, reference: np.ndarray, observed: float) ->
     if observed == 0:
         return PValue(BOOTSTRAP, 1.0, resamples=len(deltas))
     other_side = np.count_nonzero(deltas <= 0) if observed > 0 else np.count_nonzero(deltas >= 0)
-    return PValue(BOOTSTRAP, min(1.0, 2 * other_side / len(deltas)), resamples=len(deltas))
+    return PValue(BOOTSTRAP, min(1.0, 2 * int(other_side) / len(deltas)), resamples=len(deltas))
