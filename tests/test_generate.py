@@ -277,6 +277,7 @@ def test_ctrl_c_while_rendering_ends_with_one_line_and_leaves_out_as_it_was(ckpt
     """SIGINT to the generate process alone (before: a hang, ffmpeg waiting on its stdin) or to its process group
     (before: a traceback 'ffmpeg failed with code 255'): exit 130, one line, ``out/`` unchanged, no staging folder."""
     import os
+    import signal
     import subprocess
     import sys
 
@@ -285,9 +286,17 @@ def test_ctrl_c_while_rendering_ends_with_one_line_and_leaves_out_as_it_was(ckpt
     out.mkdir()
     (out / "talk.bvh").write_text("the previous take")
     (tmp_path / "interrupt.py").write_text(INTERRUPTING)
-    ended = subprocess.run([sys.executable, str(tmp_path / "interrupt.py"), target, "generate", "--ckpt", str(ckpt),
-                            "--audio", str(audio), "--out", str(out)], capture_output=True, text=True, timeout=300,
-                           start_new_session=True, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    process = subprocess.Popen([sys.executable, str(tmp_path / "interrupt.py"), target, "generate", "--ckpt",
+                                str(ckpt), "--audio", str(audio), "--out", str(out)], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True, start_new_session=True,
+                               env={**os.environ, "OMP_NUM_THREADS": "1"})
+    try:
+        _, stderr = process.communicate(timeout=300)
+    except subprocess.TimeoutExpired:  # a hang: end the whole group (ffmpeg too), or its pipes stay open
+        os.killpg(process.pid, signal.SIGKILL)
+        process.communicate()
+        raise
+    ended = subprocess.CompletedProcess(process.args, process.returncode, stderr=stderr)
     assert ended.returncode == 130, ended.stderr
     assert ended.stderr.strip().splitlines()[-1] == "hipkit generate: interrupted"
     assert "Traceback" not in ended.stderr and "ffmpeg" not in ended.stderr
