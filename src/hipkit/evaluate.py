@@ -13,7 +13,9 @@ prediction's order, so a model's 51 shapes (ARKit without ``tongueOut``, docs/FI
 
 Metrics (names for ``metrics``): FGD (needs ``stats`` and ``fgd_weights``), SRGR (needs ``semantic`` in the GT
 npz), L1Diversity (of the predictions), BeatAlign (needs ``audio``: a folder of ``<stem>.wav`` at 16 kHz),
-LAD and FAD (need faces in both and blendshape names). ``metrics=None`` runs every metric the inputs allow.
+LAD and FAD (need faces in both and blendshape names), SpeechMotion (hipkit's own measure, not an official
+metric: SpeechMotionCorr and SpeechMotionLag from the predictions and the raw ``audio``). ``metrics=None`` runs
+every metric the inputs allow.
 """
 from __future__ import annotations
 
@@ -29,7 +31,7 @@ from hipkit.data.normalization import NormStats
 from hipkit.data.skeleton import POSE_DIM
 from hipkit.data.wav import load_wave
 
-METRICS = ("FGD", "SRGR", "L1Diversity", "BeatAlign", "LAD", "FAD")
+METRICS = ("FGD", "SRGR", "L1Diversity", "BeatAlign", "SpeechMotion", "LAD", "FAD")
 
 
 @dataclass
@@ -87,12 +89,14 @@ def _stems(folder: Path) -> list[str]:
     return stems
 
 
-def _build_metrics(names: list[str], mode: str, fgd_weights: Path | None, face_names: list[str] | None) -> dict:
+def _build_metrics(names: list[str], mode: str, fgd_weights: Path | None, face_names: list[str] | None,
+                   fps: float) -> dict:
     from hipkit.components.fgd_autoencoder import FGDAutoencoder
     from hipkit.metrics.beat_align import BeatAlign
     from hipkit.metrics.diversity import L1Diversity
     from hipkit.metrics.face import FAD, LAD
     from hipkit.metrics.fgd import FGD
+    from hipkit.metrics.speech_motion import SpeechMotionCorrelation
     from hipkit.metrics.srgr import SRGR
 
     built = {}
@@ -107,6 +111,8 @@ def _build_metrics(names: list[str], mode: str, fgd_weights: Path | None, face_n
             built[name] = LAD(face_names)
         elif name == "FAD":
             built[name] = FAD()
+        elif name == "SpeechMotion":
+            built[name] = SpeechMotionCorrelation(fps=fps)
         else:
             built[name] = {"SRGR": SRGR, "L1Diversity": L1Diversity, "BeatAlign": BeatAlign}[name](mode=mode)
     return built
@@ -124,12 +130,14 @@ def evaluate(
     fps: float = 15.0,
     face_json_fps: float = 60.0,
 ) -> dict[str, float]:
-    """Score every result in ``pred`` against the same-named file in ``gt``; returns {metric name: value}.
+    """Score every result in ``pred`` against the same-named file in ``gt``; returns {metric name: value}
+    (SpeechMotion gives SpeechMotionCorr and SpeechMotionLag).
 
     Args:
         pred: folder of generated results (``.npz`` or ``.bvh`` + ``.json``).
         gt: folder of ground-truth files with the same stems.
-        metrics: names among FGD, SRGR, L1Diversity, BeatAlign, LAD, FAD (default: all the inputs allow).
+        metrics: names among FGD, SRGR, L1Diversity, BeatAlign, SpeechMotion, LAD, FAD (default: all the inputs
+            allow).
         mode: ``official`` (BEAT code, quirks kept) or ``corrected`` (see each metric's docstring).
         stats: hipkit ``NormStats`` ``.npz``: pose mean/std to normalise poses for FGD; in official mode its audio
             mean/std also normalise the waveform for BeatAlign, as BEAT's test did (quirk Q6).
@@ -154,6 +162,7 @@ def evaluate(
             "SRGR": all(g.semantic is not None for _, g in pairs),
             "L1Diversity": True,
             "BeatAlign": audio is not None,
+            "SpeechMotion": audio is not None,
             "LAD": names is not None and all(p.face is not None and g.face is not None for p, g in pairs),
             "FAD": all(p.face is not None and g.face is not None for p, g in pairs),
         }
@@ -164,13 +173,17 @@ def evaluate(
     if "FGD" in metrics and (stats is None or fgd_weights is None):
         raise ValueError("FGD needs --stats (pose mean/std) and --fgd_weights (ae_300.bin)")
     norm = NormStats.load(Path(stats)) if stats is not None else None
-    built = _build_metrics(metrics, mode, fgd_weights, names)
+    built = _build_metrics(metrics, mode, fgd_weights, names, fps)
     for stem, (p, g) in zip(stems, pairs):
         try:
             _update(built, stem, p, g, norm, audio, mode)
         except ValueError as error:
             raise ValueError(f"{pred / stem} vs {gt / stem}: {error}") from None
-    return {name: float(metric.compute()) for name, metric in built.items()}
+    scores = {}
+    for name, metric in built.items():
+        value = metric.compute()  # a tensor, or {name: tensor} for a metric of several values
+        scores.update({k: float(v) for k, v in value.items()} if isinstance(value, dict) else {name: float(value)})
+    return scores
 
 
 def _update(built, stem, p: Result, g: Result, norm, audio, mode) -> None:
@@ -190,6 +203,8 @@ def _update(built, stem, p: Result, g: Result, norm, audio, mode) -> None:
             if mode == "official" and norm is not None:
                 wave = (wave - norm.audio_mean) / norm.audio_std
             metric.update(pose_p, torch.from_numpy(wave)[None])
+        elif name == "SpeechMotion":
+            metric.update(pose_p, torch.from_numpy(load_wave(Path(audio) / f"{stem}.wav"))[None])
         else:
             if p.face is None or g.face is None:
                 raise ValueError(f"{name}: {stem} has no face in the {'prediction' if p.face is None else 'ground truth'}")

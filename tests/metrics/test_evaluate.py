@@ -8,6 +8,7 @@ import torch
 from hipkit.components.fgd_autoencoder import FGDAutoencoder
 from hipkit.data.normalization import NormStats
 from hipkit.metrics.beat_align import BeatAlign
+from hipkit.metrics.speech_motion import SpeechMotionCorrelation
 from hipkit.metrics.fgd import FGD
 
 from hipkit.data.bvh import BvhSkeleton, read_bvh, beat_frame_offset, write_bvh
@@ -67,16 +68,20 @@ def test_evaluate_fgd_and_beat_align_match_metric_classes(tmp_path):
     for stem, (p, _) in files.items():
         waves[stem] = (rng.normal(scale=0.1, size=len(p["pose"]) * 16000 // 15) * (rng.random() + 0.5)).astype(np.float32)
         sf.write(audio / f"{stem}.wav", waves[stem], 16000, subtype="FLOAT")
-    scores = evaluate(pred, gt, metrics=["FGD", "BeatAlign"], stats=tmp_path / "stats.npz", fgd_weights=weights,
-                      audio=audio)
-    fgd, align = FGD(encoder), BeatAlign()
+    scores = evaluate(pred, gt, metrics=["FGD", "BeatAlign", "SpeechMotion"], stats=tmp_path / "stats.npz",
+                      fgd_weights=weights, audio=audio)
+    fgd, align, speech = FGD(encoder), BeatAlign(), SpeechMotionCorrelation()
     for stem, (p, g) in files.items():
         t = len(p["pose"])
         pp, gp = torch.from_numpy(p["pose"])[None], torch.from_numpy(g["pose"][:t])[None]
         fgd.update(stats.normalize_pose(pp.float()), stats.normalize_pose(gp.float()))
         align.update(pp, torch.from_numpy(waves[stem] / 0.5)[None])  # official: normalised waveform (Q6)
+        speech.update(pp, torch.from_numpy(waves[stem])[None])  # hipkit's measure reads the raw waveform
     assert scores["FGD"] == pytest.approx(fgd.compute().item(), rel=1e-9)
     assert scores["BeatAlign"] == pytest.approx(align.compute().item(), rel=1e-9)
+    expected = speech.compute()
+    assert scores["SpeechMotionCorr"] == pytest.approx(expected["SpeechMotionCorr"].item(), rel=1e-9)
+    assert scores["SpeechMotionLag"] == pytest.approx(expected["SpeechMotionLag"].item(), nan_ok=True)
 
 
 def beat_skeleton() -> BvhSkeleton:
