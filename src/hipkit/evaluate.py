@@ -30,6 +30,7 @@ from hipkit.data.beat import read_beat_pose
 from hipkit.data.normalization import NormStats
 from hipkit.data.skeleton import POSE_DIM
 from hipkit.data.wav import load_wave
+from hipkit.metrics.values import metric_values
 
 METRICS = ("FGD", "SRGR", "L1Diversity", "BeatAlign", "SpeechMotion", "LAD", "FAD")
 
@@ -179,11 +180,7 @@ def evaluate(
             _update(built, stem, p, g, norm, audio, mode)
         except ValueError as error:
             raise ValueError(f"{pred / stem} vs {gt / stem}: {error}") from None
-    scores = {}
-    for name, metric in built.items():
-        value = metric.compute()  # a tensor, or {name: tensor} for a metric of several values
-        scores.update({k: float(v) for k, v in value.items()} if isinstance(value, dict) else {name: float(value)})
-    return scores
+    return {key: value for name, metric in built.items() for key, value in metric_values(name, metric).items()}
 
 
 def _update(built, stem, p: Result, g: Result, norm, audio, mode) -> None:

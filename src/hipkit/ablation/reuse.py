@@ -1,12 +1,12 @@
-"""A run that another plan has already made is reused, not retrained: Table 1's ``camn`` row is Table 4's ``camn``
-seed 0 when both resolve to the same config, seed and stage seed.
+"""A run that another plan has already made is reused, not retrained: Table 3's ``hip`` row is Table 1's ``hip``
+when both resolve to the same config, seed and thread limit.
 
 A run's identity (``run_key``) is the SHA-256 of its resolved config without the ``run_name`` line and the
 ``# lightning.pytorch`` header, with the seed the run trains under (``--seed_everything k``, else the recipe's; its
 stages always train under the recipe's seed, which the config holds) and its CPU thread limit (threads change float
-summation order). The runner writes it to ``run_key.json`` when a
-run starts. A finished run (``test_metrics.json``) with the same key, anywhere in the same runs folder, gives
-its result files to the new run folder, which records where they came from (``reused_from`` in ``run_key.json``).
+summation order). The runner writes it to ``run_key.json`` when a run starts. A finished run (``test_metrics.json``)
+with the same key, anywhere in the same runs folder, gives its result files to the new run folder, which records
+where they came from (``reused_from`` in ``run_key.json``).
 Twins are looked up in one runs folder only, since recipes' relative data paths are read from the working directory.
 """
 from __future__ import annotations

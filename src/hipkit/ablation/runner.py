@@ -143,13 +143,15 @@ def log_summary(plan: Plan, rows: list[Row], folder: Path, verdicts: list) -> No
     claims, the claims' verdicts (``claims.as_json``)."""
     import wandb
 
+    from hipkit import wandb_runs
+
     os.environ.setdefault("WANDB_MODE", "offline")
     columns, data = flat_rows(plan, rows)
     tables = {"results": wandb.Table(columns=columns, data=data)}
     if verdicts:
         judged = claims.as_json(verdicts)
         tables["claims"] = wandb.Table(columns=list(judged[0]), data=[list(v.values()) for v in judged])
-    with wandb.init(project=os.environ.get("WANDB_PROJECT", "hipkit"), group=plan.name, job_type="ablation-summary",
+    with wandb.init(project=wandb_runs.project(), group=plan.name, job_type="ablation-summary",
                     name=f"{plan.name}/results", dir=str(folder), reinit="create_new") as run:
         run.log(tables)
 

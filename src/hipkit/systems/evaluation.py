@@ -21,6 +21,7 @@ from torch import nn
 from hipkit.data.normalization import NormStats
 from hipkit.metrics import FAD, FGD, LAD, SRGR, BeatAlign, L1Diversity
 from hipkit.metrics.speech_motion import SpeechMotionCorrelation
+from hipkit.metrics.values import metric_values
 
 
 class GestureEvaluation(nn.Module):
@@ -68,9 +69,7 @@ class GestureEvaluation(nn.Module):
         values = {}
         for name in self.metrics:
             if name in self.updated:
-                value = self.metrics[name].compute()  # a tensor, or {name: tensor} for several values
-                values.update({k: float(v) for k, v in value.items()} if isinstance(value, dict)
-                              else {name: float(value)})
+                values.update(metric_values(name, self.metrics[name]))
         return values
 
     def reset(self) -> None:
