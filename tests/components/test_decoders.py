@@ -2,7 +2,7 @@ import pytest
 import torch
 
 from hipkit.components.decoders import BodyDecoder, HandDecoder
-from hipkit.data.skeleton import merge_body_hands, split_body_hands
+from hipkit.data.layout import BEAT, BEAT2
 
 
 def test_body_and_hand_shapes_and_depths():
@@ -13,9 +13,20 @@ def test_body_and_hand_shapes_and_depths():
     hand_pose = hands(h, body_pose)
     assert body_pose.shape == (2, 12, 27) and hand_pose.shape == (2, 12, 114)
     assert (len(body.tcn.blocks), len(hands.tcn.blocks)) == (2, 4)
-    pose = merge_body_hands(body_pose, hand_pose)
+    pose = BEAT.merge(body_pose, hand_pose)
     assert pose.shape == (2, 12, 141)
-    assert torch.equal(split_body_hands(pose)[0], body_pose)
+    assert torch.equal(BEAT.split(pose)[0], body_pose)
+
+
+def test_decoders_follow_the_pose_layout():
+    h = torch.randn(2, 12, 7)
+    body, hands = BodyDecoder(7, hidden=8, layout="beat2"), HandDecoder(7, hidden=8, layout="beat2")
+    body_pose = body(h)
+    hand_pose = hands(h, body_pose)
+    assert body_pose.shape == (2, 12, 153) and hand_pose.shape == (2, 12, 180)
+    assert BEAT2.merge(body_pose, hand_pose).shape == (2, 12, 333)
+    with pytest.raises(ValueError, match="unknown pose layout 'beat3'; known layouts: beat, beat2"):
+        BodyDecoder(7, layout="beat3")
 
 
 def test_hands_are_conditioned_on_the_body():

@@ -3,7 +3,7 @@ import torch
 
 from hipkit.components.enhancer import BlendedLinear, PeriodicEnhancer
 from hipkit.components.periodicity import PhaseParameters
-from hipkit.data.skeleton import split_body_hands
+from hipkit.data.layout import BEAT, BEAT2
 
 
 def test_blended_linear_applies_the_weight_blended_matrix():
@@ -109,8 +109,22 @@ def test_body_and_hands_mixtures_write_their_own_channels_and_default_is_one_mix
         parts.hand_experts[-1].weight.zero_()
         parts.hand_experts[-1].bias.zero_()
     element, params = parts(torch.randn(2, 5, 7))
-    body, hands = split_body_hands(element)
+    body, hands = BEAT.split(element)
     assert element.shape == (2, 5, 141) and params.A.shape == (2, 5, 3)
     assert torch.all(hands == 0) and torch.all(body.abs().sum(-1) > 0)
     with pytest.raises(ValueError, match="mixtures must be 'whole' or 'body_hands'"):
-        PeriodicEnhancer(7, mixtures="body_hands", out_dim=30)
+        PeriodicEnhancer(7, mixtures="body_and_hands")
+
+
+def test_mixtures_follow_the_pose_layout():
+    parts = PeriodicEnhancer(7, channels=3, experts=2, gate_hidden=8, expert_hidden=8, mixtures="body_hands",
+                             layout="beat2")
+    assert parts.experts[-1].weight.shape == (2, 8, 153) and parts.hand_experts[-1].weight.shape == (2, 8, 180)
+    parts.eval()
+    with torch.no_grad():  # silence the hands' mixture: the finger columns stay 0, translation and jaw move
+        parts.hand_experts[-1].weight.zero_()
+        parts.hand_experts[-1].bias.zero_()
+        element, _ = parts(torch.randn(2, 5, 7))
+    assert element.shape == (2, 5, 333)
+    assert torch.all(element[..., BEAT2.groups["hands"]] == 0)
+    assert torch.all(element[..., BEAT2.groups["translation"]] != 0) and torch.all(element[..., BEAT2.groups["jaw"]] != 0)

@@ -182,3 +182,17 @@ def test_camn_recipe_fits_and_tests_end_to_end(tmp_path):
     metrics = json.loads((Path(os.environ["HIPKIT_RUNS"]) / "camn" / "test_metrics.json").read_text())
     assert {"test/FGD", "test/SRGR", "test/Diversity", "test/BeatAlign", "test/loss"} <= set(metrics)
     assert all(v == v for v in metrics.values())  # no NaN
+
+
+def test_camn_follows_the_pose_layout():
+    torch.manual_seed(0)
+    model = CaMN(V, **SMALL, layout="beat2")
+    batch = {**random_batch(), "pose": torch.randn(2, 12, 333)}
+    assert model.feature_dim == FEATURES - 142 + 334
+    out = model(batch)
+    assert out["pose"].shape == (2, 12, 333)
+    with pytest.raises(ValueError, match="pd.layout='beat' must equal CaMN's layout 'beat2'"):
+        CaMN(V, **SMALL, layout="beat2", pd=PeriodicityDisentanglement(channels=3, window=9, hidden=8),
+             enhancer=PeriodicEnhancer(334 + FEATURES - 142, channels=3, layout="beat2"))
+    with pytest.raises(ValueError, match="discriminator.pose_dim=141 must be the width of the pose layout 'beat2'"):
+        CaMN(V, **SMALL, layout="beat2", discriminator=ConvDiscriminator())

@@ -9,7 +9,10 @@ from hipkit.components.enhancer import PeriodicEnhancer
 from hipkit.components.face import FaceGenerator
 from hipkit.components.fusion import FusionNet
 from hipkit.components.periodicity import PeriodicityDisentanglement
+from hipkit.data.layout import BEAT2
+from hipkit.systems.base import check_data_dims
 from hipkit.systems.hip import HIP
+from hipkit.systems.pose_loss import pose_error
 
 A, V, F, H = 6, 20, 5, 8  # audio width, vocabulary, blendshapes, hidden widths
 random_batch = partial(batches.random_batch, audio_dim=A, face_dim=F, vocab=V)
@@ -174,7 +177,8 @@ def test_a_checkpoint_holds_no_modules_and_loads_with_weights_only(tmp_path):
 
     model = make_hip()
     assert dict(model.hparams) == {"face_checkpoint": None, "pd_checkpoint": None, "velocity_weight": 1.0,
-                                   "parameter_weight": 1.0, "pd_targets": "clip", "metrics_mode": "official"}
+                                   "parameter_weight": 1.0, "pd_targets": "clip", "metrics_mode": "official",
+                                   "pose_loss": "l1"}
     loader = torch.utils.data.DataLoader([random_batch(b=1, seed=0)], batch_size=None)
     trainer = L.Trainer(max_steps=1, logger=False, enable_checkpointing=False, enable_progress_bar=False,
                         enable_model_summary=False, default_root_dir=tmp_path)
@@ -226,3 +230,48 @@ def test_pd_trained_alone_by_lightning_loads_into_hip(tmp_path):
     model = make_hip(pd_checkpoint=tmp_path / "pd.ckpt")
     for name, value in pd.state_dict().items():
         assert torch.equal(model.pd.state_dict()[name], value), name
+
+
+def make_beat2_hip(**kwargs):
+    torch.manual_seed(0)
+    return HIP(
+        fusion=FusionNet(A, V, face_dim=0, word_dim=4, hidden=H, out_dim=H),
+        body=BodyDecoder(H, hidden=H, layout="beat2"), hands=HandDecoder(H, hidden=H, layout="beat2"),
+        pd=make_pd(layout="beat2"),
+        enhancer=PeriodicEnhancer(H, channels=3, lstm_hidden=H, experts=3, gate_hidden=H, expert_hidden=H,
+                                  layout="beat2"),
+        **kwargs,
+    )
+
+
+def test_hip_on_the_beat2_layout_with_the_geodesic_loss():
+    model, batch = make_beat2_hip(pose_loss="geodesic"), random_batch(layout=BEAT2)
+    out = model(batch)
+    assert out["pose"].shape == (2, 12, 333) and model.pd.signal_dim == 165  # velocity of 55 joints
+    losses = model.losses(batch, out)
+    error = out["pose"] - batch["pose"]
+    expected = pose_error(out["pose"], batch["pose"], BEAT2, "geodesic") + error.diff(dim=1).abs().mean()
+    torch.testing.assert_close(losses["reconstruction"], expected)
+    losses["loss"].backward()
+    assert model.body.head.weight.grad.abs().sum() > 0 and model.hands.head.weight.grad.abs().sum() > 0
+
+
+def test_parts_of_another_layout_are_refused():
+    fusion = FusionNet(A, V, face_dim=0, word_dim=4, hidden=H, out_dim=H)
+    with pytest.raises(ValueError, match="hands.layout='beat' must equal body.layout='beat2'"):
+        HIP(fusion, BodyDecoder(H, hidden=H, layout="beat2"), HandDecoder(H, hidden=H))
+    with pytest.raises(ValueError, match="pd.layout='beat' must equal body.layout='beat2'"):
+        HIP(fusion, BodyDecoder(H, hidden=H, layout="beat2"), HandDecoder(H, hidden=H, layout="beat2"),
+            pd=make_pd(), enhancer=PeriodicEnhancer(H, channels=3, layout="beat2"))
+    with pytest.raises(ValueError, match="pose_loss must be 'l1' or 'geodesic' .* on layout 'beat' \\(euler\\)"):
+        HIP(fusion, BodyDecoder(H, hidden=H), HandDecoder(H, hidden=H), pose_loss="geodesic")
+
+
+def test_a_model_of_another_layout_than_the_data_is_refused():
+    class Beat2Data:
+        layout = BEAT2
+
+    with pytest.raises(ValueError, match="HIP.layout='beat' but the data's poses have layout 'beat2': set layout: "
+                                         "beat2 in the recipe's model"):
+        check_data_dims(make_hip(face=False, periodic=False), Beat2Data())
+    check_data_dims(make_beat2_hip(), Beat2Data())  # the same layout passes

@@ -1,7 +1,8 @@
-"""Cascaded gesture generator (HIP §III-D, eq. 10): body = 2 TCN layers + FC -> 27; hands = 4 TCN layers + FC -> 114,
-conditioned on the body output. Recombine with ``hipkit.data.skeleton.merge_body_hands`` -> (B, T, 141).
+"""Cascaded gesture generator (HIP §III-D, eq. 10): body = 2 TCN layers + FC -> the layout's body channels; hands =
+4 TCN layers + FC -> its hand channels, conditioned on the body output. ``PoseLayout.merge`` recombines them
+(``hipkit.data.layout``; BEAT: body 27 + hands 114 -> (B, T, 141); BEAT2: 153 + 180 -> (B, T, 333)).
 
-Fidelity note: "conditioned on the body" is realised as concatenating the body pose (B, T, 27) to h^fus at the
+Fidelity note: "conditioned on the body" is realised as concatenating the body pose (B, T, body) to h^fus at the
 hand decoder's input (CaMN's cascade). TCN widths are not given in the paper.
 """
 from __future__ import annotations
@@ -11,7 +12,7 @@ from torch import nn
 
 from hipkit.components.base import Component
 from hipkit.components.tcn import TCN
-from hipkit.data.skeleton import BODY_DIM, HANDS_DIM
+from hipkit.data.layout import pose_layout
 
 
 class PoseDecoder(Component):
@@ -36,14 +37,21 @@ class PoseDecoder(Component):
 
 
 class BodyDecoder(PoseDecoder):
-    """h^fus (B, T, in_dim) -> body (B, T, 27)."""
+    """h^fus (B, T, in_dim) -> body (B, T, layout.body_dim) (BEAT: 27)."""
 
-    def __init__(self, in_dim: int, hidden: int = 128, layers: int = 2, dropout: float = 0.1) -> None:
-        super().__init__(in_dim, hidden, layers, BODY_DIM, dropout=dropout)
+    def __init__(self, in_dim: int, hidden: int = 128, layers: int = 2, dropout: float = 0.1,
+                 layout: str = "beat") -> None:
+        dims = pose_layout(layout)
+        super().__init__(in_dim, hidden, layers, dims.body_dim, dropout=dropout)
+        self.layout = dims
 
 
 class HandDecoder(PoseDecoder):
-    """h^fus (B, T, in_dim), body (B, T, 27) -> hands (B, T, 114)."""
+    """h^fus (B, T, in_dim), body (B, T, layout.body_dim) -> hands (B, T, layout.hands_dim) (BEAT: 27 -> 114)."""
 
-    def __init__(self, in_dim: int, hidden: int = 128, layers: int = 4, dropout: float = 0.1) -> None:
-        super().__init__(in_dim, hidden, layers, HANDS_DIM, condition_dim=BODY_DIM, dropout=dropout)
+    def __init__(self, in_dim: int, hidden: int = 128, layers: int = 4, dropout: float = 0.1,
+                 layout: str = "beat") -> None:
+        dims = pose_layout(layout)
+        super().__init__(in_dim, hidden, layers, dims.hands_dim, condition_dim=dims.body_dim,
+                         dropout=dropout)
+        self.layout = dims

@@ -1,8 +1,8 @@
 """Period-element enhancer (HIP §III-D "Gesture Enhancement", eq. 11): LSTM periodic decoder + weight-blended MoE.
 
 h^fus (B, T, H) -> LSTM periodic decoder -> predicted per-frame (A, F, B, S) (B, T, N) each -> gate E_w (3 FC, softmax)
--> expert weights w (B, T, E); experts D_w (3 weight-blended FC layers) on h^fus -> periodic element (B, T, 141),
-added to the generator's pose. Loss: sum over Z in {A, F, B, S} of the mean squared error to the PD's pseudo-targets.
+-> expert weights w (B, T, E); experts D_w (3 weight-blended FC layers) on h^fus -> periodic element (B, T, D) of
+the pose layout ``layout`` (``hipkit.data.layout``; BEAT: D = 141), added to the generator's pose. Loss: sum over Z in {A, F, B, S} of the mean squared error to the PD's pseudo-targets.
 
 Choices and fidelity notes (HIP §III-D eq. 11; AI4Animation's weight-blended experts):
 
@@ -15,10 +15,10 @@ Choices and fidelity notes (HIP §III-D eq. 11; AI4Animation's weight-blended ex
   gate is unchanged under S -> S + 1, as the wrapped parameter loss is), ``"phase"`` = S only (the HIP release),
   ``"manifold"`` = [A sin 2pi S, A cos 2pi S] (DeepPhase). ``"symbols"`` and ``"phase"`` see raw S: nothing keeps a
   predicted S inside the range seen in training over a long input.
-- Mixtures ``mixtures``: ``"whole"`` (default) = one gate and one expert stack for the whole 141-d pose, as the paper
+- Mixtures ``mixtures``: ``"whole"`` (default) = one gate and one expert stack for the whole pose, as the paper
   describes one E_w and one D_w whose periodic elements are combined with both the body and the hand output;
-  ``"body_hands"`` = a gate and an expert stack for the body (27) and another for the hands (114), both reading the
-  same predicted parameters, their outputs merged into the 141 layout (``merge_body_hands``).
+  ``"body_hands"`` = a gate and an expert stack for the layout's body (BEAT: 27) and another for its hands (114),
+  both reading the same predicted parameters, their outputs merged into the pose (``PoseLayout.merge``).
 - The periodic decoder is a (default bidirectional, directions summed) one-layer LSTM + Linear -> 4N, predicting all T
   frames at once ("multiple-frame periodic signals are simultaneously predicted").
 - Gradient path (not stated in the paper): by default (``detach_features=True``) the parameter loss trains only the
@@ -39,7 +39,7 @@ from torch import nn
 
 from hipkit.components.base import Component
 from hipkit.components.periodicity import PhaseParameters
-from hipkit.data.skeleton import BODY_DIM, HANDS_DIM, POSE_DIM, merge_body_hands
+from hipkit.data.layout import pose_layout
 
 
 class BlendedLinear(nn.Module):
@@ -58,7 +58,7 @@ class BlendedLinear(nn.Module):
 
 
 class PeriodicEnhancer(Component):
-    """``forward(h)`` (B, T, in_dim) -> (periodic element (B, T, 141), predicted PhaseParameters (B, T, N) each)."""
+    """``forward(h)`` (B, T, in_dim) -> (periodic element (B, T, D), predicted PhaseParameters (B, T, N) each)."""
 
     def __init__(
         self,
@@ -71,29 +71,28 @@ class PeriodicEnhancer(Component):
         expert_hidden: int = 128,
         dropout: float = 0.3,
         gate_input: Literal["symbols", "symbols_circular", "phase", "manifold"] = "symbols",
-        out_dim: int = POSE_DIM,
         detach_features: bool = True,
         mixtures: Literal["whole", "body_hands"] = "whole",
+        layout: str = "beat",
     ) -> None:
         super().__init__()
-        if mixtures not in ("whole", "body_hands") or (mixtures == "body_hands" and out_dim != POSE_DIM):
-            raise ValueError(f"mixtures must be 'whole' or 'body_hands' (the latter with out_dim {POSE_DIM}), got "
-                             f"{mixtures!r} with out_dim {out_dim}")
+        if mixtures not in ("whole", "body_hands"):
+            raise ValueError(f"mixtures must be 'whole' or 'body_hands', got {mixtures!r}")
         gate_dims = {"symbols": 4 * channels, "symbols_circular": 5 * channels, "phase": channels,
                      "manifold": 2 * channels}
         if gate_input not in gate_dims:
             raise ValueError(f"gate_input must be one of {sorted(gate_dims)}, got {gate_input!r}")
         self.in_dim, self.channels, self.gate_input, self.bidirectional = in_dim, channels, gate_input, bidirectional
-        self.detach_features = detach_features
+        self.detach_features, self.layout = detach_features, pose_layout(layout)
         self.periodic_decoder = nn.LSTM(in_dim, lstm_hidden, batch_first=True, bidirectional=bidirectional)
         self.parameter_head = nn.Linear(lstm_hidden, 4 * channels)
         self.mixtures = mixtures
-        first = out_dim if mixtures == "whole" else BODY_DIM  # the whole pose, or the body
+        first = self.layout.dim if mixtures == "whole" else self.layout.body_dim  # the whole pose, or the body
         self.gate, self.experts = self._mixture(gate_dims[gate_input], gate_hidden, experts, expert_hidden, first,
                                                 dropout)
         if mixtures == "body_hands":
             self.hand_gate, self.hand_experts = self._mixture(gate_dims[gate_input], gate_hidden, experts,
-                                                              expert_hidden, HANDS_DIM, dropout)
+                                                              expert_hidden, self.layout.hands_dim, dropout)
         self.dropout = nn.Dropout(dropout)
 
     def _mixture(self, gate_dim: int, gate_hidden: int, experts: int, expert_hidden: int, out_dim: int,
@@ -140,7 +139,7 @@ class PeriodicEnhancer(Component):
                 if i < len(experts) - 1:
                     x = nn.functional.elu(x)
             elements.append(x.reshape(*h.shape[:2], -1))
-        return (elements[0] if len(elements) == 1 else merge_body_hands(*elements)), params
+        return (elements[0] if len(elements) == 1 else self.layout.merge(*elements)), params
 
     @staticmethod
     def loss(predicted: PhaseParameters, target: PhaseParameters) -> torch.Tensor:

@@ -1,7 +1,9 @@
 """Periodicity disentanglement (PD, HIP §III-B, eqs. 1-6): a DeepPhase periodic autoencoder with a non-periodic branch.
 
-Window x (M, W, 141) -> encoder E_d -> latent y (M, N, W) -> periodic branch (FFT layer -> A, F, B; per-channel FC
-+ atan2 -> S; sinusoid y_p) + optional non-periodic branch E_np(y) -> decoder D_bh(y_p + y_np) -> (M, W, 141).
+Window x (M, W, D) -> encoder E_d -> latent y (M, N, W) -> periodic branch (FFT layer -> A, F, B; per-channel FC
++ atan2 -> S; sinusoid y_p) + optional non-periodic branch E_np(y) -> decoder D_bh(y_p + y_np) -> (M, W, D), with
+D the width of the PD's input signal in the pose layout ``layout`` (``hipkit.data.layout``): the joints' positions'
+3 J for ``input="velocity"``, the pose's channels for ``"rotation"`` (BEAT: 47 x 3 = 141 and 141; BEAT2: 165, 333).
 
 Choices and fidelity notes (HIP §III-B eqs. 1-6; DeepPhase's PAE, AI4Animation ``PAE.py``):
 
@@ -13,13 +15,13 @@ Choices and fidelity notes (HIP §III-B eqs. 1-6; DeepPhase's PAE, AI4Animation 
 - S = atan2(s_y, s_x) / 2pi in cycles, (-0.5, 0.5] (eq. 3 gives radians but eq. 4 multiplies by 2pi again); one
   Linear(W -> 2) per channel. Eq. 4 is kept with its sign: y_p = A sin(2pi (F t - S)) + B (DeepPhase's code adds S),
   over the centred time vector t = (k - (W-1)/2) / fps seconds (the "T" of eq. 4).
-- E_d follows DeepPhase's latest PAE: Conv1d(141 -> hidden, kernel) -> LayerNorm over time (one scale per time index)
-  -> ELU -> Conv1d(hidden -> N, kernel), linear latent. D_bh is one Conv1d(N -> 141, kernel) as the paper says.
+- E_d follows DeepPhase's latest PAE: Conv1d(D -> hidden, kernel) -> LayerNorm over time (one scale per time index)
+  -> ELU -> Conv1d(hidden -> N, kernel), linear latent. D_bh is one Conv1d(N -> D, kernel) as the paper says.
   E_np = (np_layers - 1) x [Conv1d(N, N, 3) -> BatchNorm1d -> ELU] + Conv1d(N, N, 3) (the paper: "multiple
   convolutional and normalization layers", no sizes).
 - Input (ambiguous in the paper): ``"velocity"`` = world-space joint velocity (the paper's text) from ``positions``,
-  first differences in cm per frame, the first frame repeating the second's velocity; ``"rotation"`` = the normalised
-  141-d pose (what eqs. 5-6 reconstruct). No input normalisation (as DeepPhase).
+  first differences per frame (BEAT: cm), the first frame repeating the second's velocity; ``"rotation"`` = the
+  normalised pose (what eqs. 5-6 reconstruct). No input normalisation (as DeepPhase).
 - Loss (eq. 6): mean L1 + velocity_weight * mean L1 of first differences (unit dt = one frame); lambda_u is not
   given in the paper (default 1.0).
 - Windows: odd W (default 33, the longest odd window inside a 34-frame clip; 2.2 s at 15 fps) centred on a pivot
@@ -40,7 +42,7 @@ from lightning.pytorch.cli import OptimizerCallable
 from torch import nn
 
 from hipkit.components.base import Component
-from hipkit.data.skeleton import POSE_DIM
+from hipkit.data.layout import pose_layout
 
 _EPS = 1e-8
 
@@ -101,7 +103,7 @@ def centred_windows(x: torch.Tensor, centres: torch.Tensor, window: int) -> torc
 
 
 class PeriodicityDisentanglement(Component):
-    """PD autoencoder on windows ``(M, W, 141)``; its (A, F, B, S) are the enhancer's pseudo-targets."""
+    """PD autoencoder on windows ``(M, W, D)``; its (A, F, B, S) are the enhancer's pseudo-targets."""
 
     def __init__(
         self,
@@ -116,9 +118,11 @@ class PeriodicityDisentanglement(Component):
         velocity_weight: float = 1.0,
         amplitude: Literal["deepphase", "paper_literal"] = "deepphase",
         optimizer: OptimizerCallable = torch.optim.AdamW,
+        layout: str = "beat",
     ) -> None:
         super().__init__()
         kernel = window if kernel is None else kernel
+        self.layout = pose_layout(layout)
         if window % 2 == 0 or kernel % 2 == 0:
             raise ValueError(f"PD window and kernel must be odd (centred pivot), got window={window}, kernel={kernel}")
         if input not in ("velocity", "rotation") or amplitude not in ("deepphase", "paper_literal"):
@@ -128,8 +132,9 @@ class PeriodicityDisentanglement(Component):
         self.channels, self.window, self.fps, self.input = channels, window, fps, input
         self.velocity_weight, self.amplitude, self.optimizer = velocity_weight, amplitude, optimizer
         pad = kernel // 2
+        self.signal_dim = self.layout.position_dim if input == "velocity" else self.layout.dim  # D
         self.encoder = nn.Sequential(
-            nn.Conv1d(POSE_DIM, hidden, kernel, padding=pad), nn.LayerNorm(window), nn.ELU(),
+            nn.Conv1d(self.signal_dim, hidden, kernel, padding=pad), nn.LayerNorm(window), nn.ELU(),
             nn.Conv1d(hidden, channels, kernel, padding=pad),
         )
         bound = 1.0 / math.sqrt(window)  # nn.Linear's default init, one Linear(W -> 2) per channel
@@ -141,28 +146,29 @@ class PeriodicityDisentanglement(Component):
             for _ in range(np_layers - 1):
                 layers += [nn.Conv1d(channels, channels, 3, padding=1), nn.BatchNorm1d(channels), nn.ELU()]
             self.non_periodic = nn.Sequential(*layers, nn.Conv1d(channels, channels, 3, padding=1))
-        self.decoder = nn.Conv1d(channels, POSE_DIM, kernel, padding=pad)
+        self.decoder = nn.Conv1d(channels, self.signal_dim, kernel, padding=pad)
         self.register_buffer("time", (torch.arange(window) - (window - 1) / 2) / fps, persistent=False)
 
     def inputs(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
-        """The PD's signal C^bh of a batch: (B, T, 141) velocities (cm/frame) or normalised rotations."""
+        """The PD's signal C^bh of a batch: (B, T, D) joint velocities per frame or the normalised pose."""
         key = "positions" if self.input == "velocity" else "pose"
         if key not in batch:
             raise KeyError(f"PD with input={self.input!r} needs batch[{key!r}]; batch has {sorted(batch)}")
         x = batch[key]
         if self.input == "rotation":
-            if x.ndim != 3 or x.shape[-1] != POSE_DIM:
-                raise ValueError(f"batch['pose'] must be (B, T, {POSE_DIM}), got {tuple(x.shape)}")
+            if x.ndim != 3 or x.shape[-1] != self.signal_dim:
+                raise ValueError(f"batch['pose'] must be (B, T, {self.signal_dim}), got {tuple(x.shape)}")
             return x
-        if x.ndim != 4 or x.shape[-2:] != (POSE_DIM // 3, 3) or x.shape[1] < 2:
-            raise ValueError(f"batch['positions'] must be (B, T>=2, {POSE_DIM // 3}, 3), got {tuple(x.shape)}")
+        joints = len(self.layout.joints)
+        if x.ndim != 4 or x.shape[-2:] != (joints, 3) or x.shape[1] < 2:
+            raise ValueError(f"batch['positions'] must be (B, T>=2, {joints}, 3), got {tuple(x.shape)}")
         velocity = x.flatten(2).diff(dim=1)
         return torch.cat([velocity[:, :1], velocity], dim=1)
 
     def encode(self, x: torch.Tensor) -> torch.Tensor:
-        """Windows (M, W, 141) -> latent y (M, N, W)."""
-        if x.ndim != 3 or x.shape[1:] != (self.window, POSE_DIM):
-            raise ValueError(f"PD windows must be (M, {self.window}, {POSE_DIM}), got {tuple(x.shape)}")
+        """Windows (M, W, D) -> latent y (M, N, W)."""
+        if x.ndim != 3 or x.shape[1:] != (self.window, self.signal_dim):
+            raise ValueError(f"PD windows must be (M, {self.window}, {self.signal_dim}), got {tuple(x.shape)}")
         return self.encoder(x.transpose(1, 2))
 
     def parameters_of(self, y: torch.Tensor) -> PhaseParameters:
@@ -177,7 +183,7 @@ class PeriodicityDisentanglement(Component):
         return a * torch.sin(2 * math.pi * (f * self.time - s)) + b
 
     def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, PhaseParameters]:
-        """Windows (M, W, 141) -> reconstruction (M, W, 141) and the window's PhaseParameters (M, N)."""
+        """Windows (M, W, D) -> reconstruction (M, W, D) and the window's PhaseParameters (M, N)."""
         y = self.encode(x)
         params = self.parameters_of(y)
         latent = self.periodic_latent(params)
@@ -189,7 +195,7 @@ class PeriodicityDisentanglement(Component):
         return self.inputs(x) if isinstance(x, dict) else x
 
     def phase_parameters(self, x: torch.Tensor | dict[str, torch.Tensor]) -> PhaseParameters:
-        """Clip (B, T, 141) or batch -> PhaseParameters (B, N) of the window centred on frame T // 2."""
+        """Clip (B, T, D) or batch -> PhaseParameters (B, N) of the window centred on frame T // 2."""
         signal = self._signal(x)
         centre = torch.full((signal.shape[0], 1), signal.shape[1] // 2, device=signal.device)
         return self.parameters_of(self.encode(centred_windows(signal, centre, self.window)[:, 0]))
@@ -197,7 +203,7 @@ class PeriodicityDisentanglement(Component):
     def sequence_parameters(
         self, x: torch.Tensor | dict[str, torch.Tensor], mode: Literal["sliding", "clip"] = "sliding"
     ) -> PhaseParameters:
-        """Sequence (B, T, 141) or batch -> per-frame PhaseParameters (B, T, N).
+        """Sequence (B, T, D) or batch -> per-frame PhaseParameters (B, T, N).
 
         ``"sliding"``: one window centred on every frame (DeepPhase; B*T encoder passes). ``"clip"``: the window
         centred on frame c = T // 2 only; its A, F, B hold for every frame and its phase is carried to frame t as
@@ -214,7 +220,7 @@ class PeriodicityDisentanglement(Component):
         if mode != "sliding":
             raise ValueError(f"sequence_parameters mode must be 'sliding' or 'clip', got {mode!r}")
         centres = torch.arange(t, device=signal.device).expand(b, t)
-        windows = centred_windows(signal, centres, self.window).flatten(0, 1)  # (B*T, W, 141)
+        windows = centred_windows(signal, centres, self.window).flatten(0, 1)  # (B*T, W, D)
         params = self.parameters_of(self.encode(windows))
         return PhaseParameters(*(p.reshape(b, t, -1) for p in params))
 

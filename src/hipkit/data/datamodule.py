@@ -27,6 +27,7 @@ from hipkit.audio.base import AudioEncoder
 from hipkit.audio.text import PAD, UNK, Vocabulary
 from hipkit.data.annotations import FaceTrack, face_names_for
 from hipkit.data.cache import PreprocessCache
+from hipkit.data.layout import BEAT
 from hipkit.data.normalization import NormStats, StatsInput, compute_norm_stats, feature_stats
 from hipkit.data.prepare import BEAT_4_ENGLISH, POSE_FPS, PreparedCorpus, default_audio_encoder, prepare
 from hipkit.data.synth import DEFAULT_MINUTES, WORD_VECTORS
@@ -59,7 +60,11 @@ class BeatDataModule(L.LightningDataModule):
         word_vectors: a fastText ``.vec`` file (e.g. BEAT's crawl-300d-2M.vec) that initialises every trainable
             word embedding whose component names no ``fasttext_path`` of its own; None = ``<root>/word_vectors.vec``
             when the root holds one (the embedded corpus does), else none.
+
+    Its pose layout (``layout``) is ``hipkit.data.layout.BEAT``; a system built for another layout is refused.
     """
+
+    layout = BEAT
 
     def __init__(
         self,

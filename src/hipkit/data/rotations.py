@@ -8,6 +8,9 @@
 - rot6d is the **row form** of EMAGE / pytorch3d ``matrix_to_rotation_6d`` (docs/FORMATS.md 6.4):
   the first two rows of R concatenated, ``(..., 3, 3) -> (..., 6)``; the inverse is Gram-Schmidt on the two rows,
   the third row their cross product. It is not Zhou et al.'s two-column form; the FGD encoder of BEAT2 needs rows.
+- ``geodesic_distance``: the angle of ``R_a^T R_b`` in radians, ``acos((tr - 1) / 2)`` with the cosine clamped to
+  ``[-1 + 1e-7, 1 - 1e-7]`` as EMAGE's ``GeodesicLoss`` does, so the gradient stays finite at 0 and pi (angles
+  below about 5e-4 rad read as that floor, with zero gradient).
 """
 from __future__ import annotations
 
@@ -15,6 +18,7 @@ import torch
 import torch.nn.functional as F
 
 _SMALL_ANGLE = 1e-4
+_COS_CLAMP = 1.0 - 1e-7
 
 
 def _skew(v: torch.Tensor) -> torch.Tensor:
@@ -107,3 +111,9 @@ def rot6d_to_axis_angle(rot6d: torch.Tensor) -> torch.Tensor:
         raise ValueError(f"rot6d last dimension must be a multiple of 6, got shape {tuple(rot6d.shape)}")
     joints = rot6d.reshape(*rot6d.shape[:-1], -1, 6)
     return matrix_to_axis_angle(rot6d_to_matrix(joints)).flatten(-2)
+
+
+def geodesic_distance(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """Rotation matrices (..., 3, 3), (..., 3, 3) -> the angle between them (...,) in radians, in [0, pi]."""
+    trace = (a * b).sum(dim=(-2, -1))  # tr(a^T b)
+    return torch.acos(((trace - 1) / 2).clamp(-_COS_CLAMP, _COS_CLAMP))

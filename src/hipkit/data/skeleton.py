@@ -7,12 +7,10 @@ Facts from ``docs/FORMATS.md`` sections 2-3:
 - ``PARENTS``: index of each joint's parent in ``JOINTS`` (-1 for the root).
 - ``BEAT141_JOINTS``: the 47 joints whose Euler triplets form the 141-d vector, in BEAT's order.
 - ``BEAT141_CHANNELS``: for each of the 141 values, its column in the 228-channel row.
-- ``split_body_hands`` / ``merge_body_hands``: the exact body-27 / hands-114 split of CaMN.
 """
 from __future__ import annotations
 
 import numpy as np
-import torch
 
 
 def _finger_chain(side: str) -> list[str]:
@@ -81,18 +79,4 @@ BEAT141_JOINTS: list[str] = ["Spine", "Neck", "Neck1"] + _beat141_side("Right") 
 BEAT141_JOINT_INDEX = np.array([JOINT_INDEX[n] for n in BEAT141_JOINTS])  # (47,) indices into JOINTS
 BEAT141_CHANNELS = (ROTATION_COLUMN[BEAT141_JOINT_INDEX][:, None] + np.arange(3)).reshape(-1)  # (141,)
 
-POSE_DIM, BODY_DIM, HANDS_DIM = 141, 27, 114
-
-# The 141 vector as (part, part slice) pieces in order: body[0:18], hands[0:57], body[18:27], hands[57:114].
-_BODY_141 = np.r_[0:18, 75:84]
-_HANDS_141 = np.r_[18:75, 84:141]
-
-
-def split_body_hands(pose: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """(..., 141) -> body (..., 27), hands (..., 114), exactly as CaMN slices the vector."""
-    return pose[..., _BODY_141], pose[..., _HANDS_141]
-
-
-def merge_body_hands(body: torch.Tensor, hands: torch.Tensor) -> torch.Tensor:
-    """Inverse of ``split_body_hands``: body (..., 27), hands (..., 114) -> (..., 141) in BEAT order."""
-    return torch.cat([body[..., :18], hands[..., :57], body[..., 18:], hands[..., 57:]], dim=-1)
+POSE_DIM = 141  # the 47 joints' Euler triplets; its body/hands groups: hipkit.data.layout.BEAT

@@ -6,8 +6,8 @@ in the same order, so joint j occupies columns ``6 j .. 6 j + 5`` (``rot6d_colum
 Parts (EMAGE VQ-VAEs): ``upper`` 13 joints (78 rot6d), ``hands`` 30 finger joints (180), ``lower`` 9 joints (54;
 EMAGE appends 3 translation + 4 foot-contact values, 61 in all, taken from ``trans`` / contacts, not from rot6d),
 ``face`` the jaw (6; EMAGE appends the 100 expressions, 106 in all). The eyes (23, 24) belong to no part.
-Fidelity note: HIP does not say how its body-27 / hands-114 split maps onto SMPL-X; hipkit's natural mapping is
-body = ``upper``, hands = ``hands`` (docs/FORMATS.md 6.4).
+``SMPLX_PARENTS``: SMPL-X's kinematic tree. How HIP's body/hand cascade maps onto these parts:
+``hipkit.data.layout`` (layout ``beat2``).
 """
 from __future__ import annotations
 
@@ -21,6 +21,12 @@ SMPLX_JOINTS: list[str] = [
     *[f"left_{f}" for f in _FINGERS], *[f"right_{f}" for f in _FINGERS],
 ]
 NUM_SMPLX_JOINTS = len(SMPLX_JOINTS)  # 55
+# SMPL-X's kinematic tree (the model files' ``kintree_table[0]``): the 22 SMPL body joints, jaw and eyes under the
+# head, each finger a chain of three from its wrist.
+_FINGER_PARENTS = [parent for wrist, start in ((20, 25), (21, 40)) for first in range(start, start + 15, 3)
+                   for parent in (wrist, first, first + 1)]
+SMPLX_PARENTS: list[int] = [-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19, 15, 15, 15,
+                            *_FINGER_PARENTS]
 POSE_DIM, ROT6D_DIM = 3 * NUM_SMPLX_JOINTS, 6 * NUM_SMPLX_JOINTS  # 165, 330
 
 PART_JOINTS: dict[str, np.ndarray] = {

@@ -9,15 +9,21 @@ from torch import nn
 
 from hipkit.components.base import load_word_vectors
 from hipkit.components.fgd_autoencoder import FGDAutoencoder
+from hipkit.data.layout import PoseLayout
 from hipkit.systems import file_states
 from hipkit.systems.evaluation import GestureEvaluation
 
 
 def check_data_dims(model: nn.Module, datamodule: L.LightningDataModule) -> None:
-    """Fail early, naming the setting, when a model's vocabulary or audio width does not fit the data."""
+    """Fail early, naming the setting, when a model's vocabulary, audio width or pose layout does not fit the data."""
     vocab, audio = getattr(datamodule, "vocab_size", None), getattr(datamodule, "audio_dim", None)
+    layout = getattr(datamodule, "layout", None)
     for name, module in model.named_modules():
         where = name or type(model).__name__
+        own = getattr(module, "layout", None)
+        if isinstance(layout, PoseLayout) and isinstance(own, PoseLayout) and own is not layout:
+            raise ValueError(f"{where}.layout={own.name!r} but the data's poses have layout {layout.name!r}: "
+                             f"set layout: {layout.name} in the recipe's model")
         if vocab is not None and getattr(module, "vocab_size", vocab) < vocab:
             raise ValueError(f"{where}.vocab_size={module.vocab_size} is smaller than the corpus vocabulary "
                              f"({vocab} words): raise vocab_size in the recipe")

@@ -25,6 +25,7 @@ from lightning.pytorch.cli import OptimizerCallable
 from hipkit.components.discriminator import ConvDiscriminator
 from hipkit.components.fgd_autoencoder import FGDAutoencoder
 from hipkit.components.waveform_encoder import WaveformEncoder
+from hipkit.data.layout import pose_layout
 from hipkit.systems.base import System
 
 Batch = dict[str, torch.Tensor]
@@ -58,8 +59,13 @@ class BaselineSystem(System, ABC):
         optimizer: OptimizerCallable = torch.optim.Adam,
         fgd: FGDAutoencoder | None = None,
         metrics_mode: Literal["official", "corrected"] = "official",
+        layout: str = "beat",
     ) -> None:
         super().__init__(fgd=fgd, metrics_mode=metrics_mode)
+        self.layout = pose_layout(layout)
+        if discriminator is not None and discriminator.pose_dim != self.layout.dim:
+            raise ValueError(f"discriminator.pose_dim={discriminator.pose_dim} must be the width of the pose layout "
+                             f"{self.layout.name!r} ({self.layout.dim})")
         if adversarial_from_epoch is not None and (discriminator is None or adversarial_from_epoch < 0):
             raise ValueError(f"adversarial_from_epoch={adversarial_from_epoch} needs a discriminator and an epoch "
                              ">= 0; use adversarial_from_epoch: null for reconstruction-only training")

@@ -6,7 +6,7 @@ the first ``pre_frames`` = 4 GT poses with a flag channel 1, zeros elsewhere. Ca
 [audio, emo, spk, text] -> 128 (two Linear + LeakyReLU(0.1)) replaces the audio feature; facial_fusion
 [face, fused audio, emo, spk, text] -> 32. h = [pre_seq, spk, emo, text, fused audio, fused face] (B, T, 446).
 Body: BiLSTM(446 -> 256, 4 layers, dropout 0.3, directions summed) -> MLP 256 -> 128 -> 27; hands: BiLSTM over
-[h, body] (473) -> MLP -> 114; merged to (B, T, 141) (``merge_body_hands``).
+[h, body] (473) -> MLP -> 114; merged to (B, T, 141) (``PoseLayout.merge``; sizes of BEAT's ``layout``).
 
 Loss: ``reconstruction_weight`` (500) * Huber(beta 0.1) between pose * (1 + semantic) and GT * (1 + semantic)
 (mean over all elements, the seeded frames included, as BEAT; frames weighted by the semantic score). Adversarial term: ``BaselineSystem`` with
@@ -40,7 +40,6 @@ from hipkit.components.fgd_autoencoder import FGDAutoencoder
 from hipkit.components.periodicity import PeriodicityDisentanglement
 from hipkit.components.text_tcn import TextEncoderTCN
 from hipkit.components.waveform_encoder import WaveformEncoder
-from hipkit.data.skeleton import BODY_DIM, HANDS_DIM, POSE_DIM, merge_body_hands
 from hipkit.systems.baseline import Batch, BaselineSystem, seed_poses, sum_directions
 
 
@@ -90,16 +89,20 @@ class CaMN(BaselineSystem):
         optimizer: OptimizerCallable = torch.optim.Adam,
         fgd: FGDAutoencoder | None = None,
         metrics_mode: Literal["official", "corrected"] = "official",
+        layout: str = "beat",
     ) -> None:
         super().__init__(discriminator, adversarial_from_epoch, adversarial_weight, discriminator_lr_scale,
-                         gradient_clip, optimizer, fgd, metrics_mode)
+                         gradient_clip, optimizer, fgd, metrics_mode, layout)
         self.save_hyperparameters(ignore=["pd", "enhancer", "discriminator", "fgd", "optimizer"])
-        self.feature_dim = POSE_DIM + 1 + 2 * label_dim + text_dim + audio_dim + face_feature_dim
+        self.feature_dim = self.layout.dim + 1 + 2 * label_dim + text_dim + audio_dim + face_feature_dim
         if (pd is None) != (enhancer is None):
             raise ValueError("CaMN w. P needs both pd and enhancer (or neither for plain CaMN)")
         if enhancer is not None and (enhancer.in_dim != self.feature_dim or enhancer.channels != pd.channels):
             raise ValueError(f"enhancer.in_dim={enhancer.in_dim} must be CaMN's feature width {self.feature_dim} "
                              f"and enhancer.channels={enhancer.channels} must equal pd.channels={pd.channels}")
+        for name, part in (("pd", pd), ("enhancer", enhancer)):
+            if part is not None and part.layout is not self.layout:
+                raise ValueError(f"{name}.layout={part.layout.name!r} must equal CaMN's layout {self.layout.name!r}")
         if pd_targets not in ("clip", "sliding"):
             raise ValueError(f"pd_targets must be 'clip' or 'sliding', got {pd_targets!r}")
         self.pre_frames, self.reconstruction_weight = pre_frames, reconstruction_weight
@@ -115,10 +118,10 @@ class CaMN(BaselineSystem):
             _mlp(face_feature_dim + audio_dim + labels, audio_dim, face_feature_dim, 0.1), nn.LeakyReLU(0.1))
         self.body_lstm = nn.LSTM(self.feature_dim, hidden, layers, batch_first=True, bidirectional=True,
                                  dropout=dropout)
-        self.body_head = _mlp(hidden, hidden // 2, BODY_DIM, mlp_slope)
-        self.hands_lstm = nn.LSTM(self.feature_dim + BODY_DIM, hidden, layers, batch_first=True,
+        self.body_head = _mlp(hidden, hidden // 2, self.layout.body_dim, mlp_slope)
+        self.hands_lstm = nn.LSTM(self.feature_dim + self.layout.body_dim, hidden, layers, batch_first=True,
                                   bidirectional=True, dropout=dropout)
-        self.hands_head = _mlp(hidden, hidden // 2, HANDS_DIM, mlp_slope)
+        self.hands_head = _mlp(hidden, hidden // 2, self.layout.hands_dim, mlp_slope)
         self.pd, self.enhancer = pd, enhancer
         self.freeze_stages()
 
@@ -143,7 +146,7 @@ class CaMN(BaselineSystem):
         h = self.features(batch)
         body = self.body_head(sum_directions(self.body_lstm(h)[0]))
         hands = self.hands_head(sum_directions(self.hands_lstm(torch.cat([h, body], dim=-1))[0]))
-        out = {"pose": merge_body_hands(body, hands)}
+        out = {"pose": self.layout.merge(body, hands)}
         if self.enhancer is not None:
             element, out["phase"] = self.enhancer(h)
             out["pose"] = out["pose"] + element

@@ -24,7 +24,6 @@ from torch import nn
 from hipkit.components.discriminator import ConvDiscriminator
 from hipkit.components.face import audio_features
 from hipkit.components.fgd_autoencoder import FGDAutoencoder
-from hipkit.data.skeleton import POSE_DIM
 from hipkit.systems.baseline import Batch, BaselineSystem
 
 
@@ -44,9 +43,10 @@ class Habibie(BaselineSystem):
         optimizer: OptimizerCallable = torch.optim.Adam,
         fgd: FGDAutoencoder | None = None,
         metrics_mode: Literal["official", "corrected"] = "official",
+        layout: str = "beat",
     ) -> None:
         super().__init__(discriminator, adversarial_from_epoch, adversarial_weight, optimizer=optimizer, fgd=fgd,
-                         metrics_mode=metrics_mode)
+                         metrics_mode=metrics_mode, layout=layout)
         self.save_hyperparameters(ignore=["discriminator", "fgd", "optimizer"])
         if discriminator is not None and discriminator.condition_dim != audio_dim:
             raise ValueError(f"Habibie's discriminator is audio-conditioned: condition_dim must be audio_dim="
@@ -57,7 +57,7 @@ class Habibie(BaselineSystem):
             layer for a, b in zip(widths[:-1], widths[1:])
             for layer in (nn.Conv1d(a, b, 5, padding=2), nn.BatchNorm1d(b), nn.LeakyReLU(0.2))
         ])
-        self.face_head, self.pose_head = nn.Conv1d(width, face_dim, 1), nn.Conv1d(width, POSE_DIM, 1)
+        self.face_head, self.pose_head = nn.Conv1d(width, face_dim, 1), nn.Conv1d(width, self.layout.dim, 1)
         self.freeze_stages()
 
     def discriminator_condition(self, batch: Batch) -> torch.Tensor:

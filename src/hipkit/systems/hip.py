@@ -2,12 +2,15 @@
 
 Inference order (§III-D): frozen face generator -> h^m; fusion net -> h^fus; body decoder -> body (B, T, 27); hand
 decoder (h^fus | body) -> hands (B, T, 114); merged -> (B, T, 141); + the enhancer's periodic element (B, T, 141).
+The sizes are those of the decoders' pose layout (``hipkit.data.layout``; above: BEAT's), which the hand decoder, PD
+and enhancer must share.
 
 Ablations by injection: ``face=None`` (F off; then ``fusion.face_dim`` must be 0), ``pd=None, enhancer=None``
 (P off), a PD with ``non_periodic=False`` (w/o NP) or another ``channels`` (N).
 
 Loss: L = L1(pose) + velocity_weight * L1(first differences) + parameter_weight * sum_Z MSE(Z, Z^) (eq. 11), on the
-normalised 141-d pose. The paper gives weight 1 for the parameter term and says L_rec^ges "is similar to" eq. 6
+normalised pose; ``pose_loss="geodesic"`` replaces L1(pose) by the geodesic rotation error on a 6D layout
+(``hipkit.systems.pose_loss``). The paper gives weight 1 for the parameter term and says L_rec^ges "is similar to" eq. 6
 (L1 + lambda_u velocity L1) without lambda_u; defaults velocity_weight = parameter_weight = 1.
 
 The pretrained stages (face generator, PD) are frozen: ``requires_grad`` False and kept in eval mode when the
@@ -33,8 +36,8 @@ from hipkit.components.face import FaceGenerator
 from hipkit.components.fgd_autoencoder import FGDAutoencoder
 from hipkit.components.fusion import FusionNet
 from hipkit.components.periodicity import PeriodicityDisentanglement
-from hipkit.data.skeleton import merge_body_hands
 from hipkit.systems.base import System
+from hipkit.systems.pose_loss import PoseLoss, pose_error
 
 Batch = dict[str, torch.Tensor]
 
@@ -58,6 +61,7 @@ class HIP(System):
         optimizer: OptimizerCallable = torch.optim.Adam,
         fgd: FGDAutoencoder | None = None,
         metrics_mode: Literal["official", "corrected"] = "official",
+        pose_loss: PoseLoss = "l1",
     ) -> None:
         super().__init__(fgd=fgd, metrics_mode=metrics_mode)
         self.save_hyperparameters(ignore=["fusion", "body", "hands", "face", "pd", "enhancer", "optimizer", "fgd"])
@@ -73,6 +77,13 @@ class HIP(System):
         for name, part in (("body", body), ("hands", hands), ("enhancer", enhancer)):
             if part is not None and part.in_dim != fusion.out_dim:
                 raise ValueError(f"{name}.in_dim={part.in_dim} must equal fusion.out_dim={fusion.out_dim}")
+        for name, part in (("hands", hands), ("pd", pd), ("enhancer", enhancer)):
+            if part is not None and part.layout is not body.layout:
+                raise ValueError(f"{name}.layout={part.layout.name!r} must equal body.layout={body.layout.name!r}")
+        self.layout, self.pose_loss = body.layout, pose_loss
+        if pose_loss not in ("l1", "geodesic") or (pose_loss == "geodesic" and self.layout.rotation != "rot6d"):
+            raise ValueError(f"pose_loss must be 'l1' or 'geodesic' (the latter on a 6D layout), got {pose_loss!r} "
+                             f"on layout {self.layout.name!r} ({self.layout.rotation})")
         self.fusion, self.body, self.hands = fusion, body, hands
         self.face, self.pd, self.enhancer = face, pd, enhancer
         self.velocity_weight, self.parameter_weight, self.optimizer = velocity_weight, parameter_weight, optimizer
@@ -117,7 +128,7 @@ class HIP(System):
                 out["face"] = self.face.head(face_features)
         h = self.fusion(batch, face_features)
         body = self.body(h)
-        pose = merge_body_hands(body, self.hands(h, body))
+        pose = self.layout.merge(body, self.hands(h, body))
         if self.enhancer is not None:
             element, out["phase"] = self.enhancer(h)
             pose = pose + element
@@ -132,7 +143,9 @@ class HIP(System):
         if batch["pose"].shape != out["pose"].shape:
             raise ValueError(f"batch['pose'] must be {tuple(out['pose'].shape)}, got {tuple(batch['pose'].shape)}")
         error = out["pose"] - batch["pose"]
-        losses = {"reconstruction": error.abs().mean() + self.velocity_weight * error.diff(dim=1).abs().mean()}
+        stats = (self.data_info["pose_mean"], self.data_info["pose_std"]) if self.data_info else (None, None)
+        pose = pose_error(out["pose"], batch["pose"], self.layout, self.pose_loss, *stats)
+        losses = {"reconstruction": pose + self.velocity_weight * error.diff(dim=1).abs().mean()}
         losses["loss"] = losses["reconstruction"]
         if self.enhancer is not None:
             with torch.no_grad():

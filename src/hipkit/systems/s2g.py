@@ -25,7 +25,6 @@ from hipkit.components.discriminator import ConvDiscriminator
 from hipkit.components.face import audio_features
 from hipkit.components.fgd_autoencoder import FGDAutoencoder
 from hipkit.components.unet1d import UNet1d
-from hipkit.data.skeleton import POSE_DIM
 from hipkit.systems.baseline import Batch, BaselineSystem
 
 
@@ -43,9 +42,10 @@ class S2G(BaselineSystem):
         optimizer: OptimizerCallable = torch.optim.Adam,
         fgd: FGDAutoencoder | None = None,
         metrics_mode: Literal["official", "corrected"] = "official",
+        layout: str = "beat",
     ) -> None:
         super().__init__(discriminator, adversarial_from_epoch, adversarial_weight, optimizer=optimizer, fgd=fgd,
-                         metrics_mode=metrics_mode)
+                         metrics_mode=metrics_mode, layout=layout)
         self.save_hyperparameters(ignore=["discriminator", "fgd", "optimizer"])
         self.audio_dim = audio_dim
         self.encoder = nn.Sequential(
@@ -53,7 +53,7 @@ class S2G(BaselineSystem):
             nn.Conv1d(width, width, 3, padding=1), nn.BatchNorm1d(width), nn.LeakyReLU(0.2),
         )
         self.unet = UNet1d(width, depth)
-        self.head = nn.Conv1d(width, POSE_DIM, 1)
+        self.head = nn.Conv1d(width, self.layout.dim, 1)
         self.freeze_stages()
 
     def forward(self, batch: Batch) -> dict:

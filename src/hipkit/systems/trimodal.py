@@ -34,7 +34,6 @@ from hipkit.components.discriminator import ConvDiscriminator
 from hipkit.components.fgd_autoencoder import FGDAutoencoder
 from hipkit.components.text_tcn import TextEncoderTCN
 from hipkit.components.waveform_encoder import WaveformEncoder
-from hipkit.data.skeleton import POSE_DIM
 from hipkit.systems.baseline import Batch, BaselineSystem, seed_poses, sum_directions
 
 HUBER_BETA = 0.1
@@ -75,9 +74,10 @@ class Trimodal(BaselineSystem):
         optimizer: OptimizerCallable = torch.optim.Adam,
         fgd: FGDAutoencoder | None = None,
         metrics_mode: Literal["official", "corrected"] = "official",
+        layout: str = "beat",
     ) -> None:
         super().__init__(discriminator, adversarial_from_epoch, adversarial_weight, gradient_clip=gradient_clip,
-                         optimizer=optimizer, fgd=fgd, metrics_mode=metrics_mode)
+                         optimizer=optimizer, fgd=fgd, metrics_mode=metrics_mode, layout=layout)
         self.save_hyperparameters(ignore=["discriminator", "fgd", "optimizer"])
         self.pre_frames, self.reconstruction_weight = pre_frames, reconstruction_weight
         self.kld_weight, self.diversity_weight = kld_weight, diversity_weight
@@ -85,9 +85,10 @@ class Trimodal(BaselineSystem):
         self.text = TextEncoderTCN(vocab_size, word_dim, text_hidden, out_dim=text_dim)
         self.speaker = SpeakerEncoder(speakers, style_dim)
         self.style_mu, self.style_logvar = nn.Linear(style_dim, style_dim), nn.Linear(style_dim, style_dim)
-        self.gru = nn.GRU(POSE_DIM + 1 + audio_dim + text_dim + style_dim, hidden, layers, batch_first=True,
+        self.gru = nn.GRU(self.layout.dim + 1 + audio_dim + text_dim + style_dim, hidden, layers, batch_first=True,
                           bidirectional=True, dropout=dropout)
-        self.head = nn.Sequential(nn.Linear(hidden, hidden // 2), nn.LeakyReLU(0.1), nn.Linear(hidden // 2, POSE_DIM))
+        self.head = nn.Sequential(nn.Linear(hidden, hidden // 2), nn.LeakyReLU(0.1),
+                                  nn.Linear(hidden // 2, self.layout.dim))
         self.freeze_stages()
 
     def forward(self, batch: Batch, speaker: torch.Tensor | None = None) -> dict:

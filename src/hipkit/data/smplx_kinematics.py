@@ -1,0 +1,135 @@
+"""Forward kinematics of SMPL-X's 55 joints: BEAT2 poses -> joint positions (metres).
+
+``SmplxSkeleton.positions(rotations, translation)``: local rotation matrices (..., 55, 3, 3) and the global
+translation (..., 3) -> joint positions (..., 55, 3). With rest joints J (55, 3) and SMPL-X's kinematic tree:
+``G_0 = R_0, p_0 = t + J_0``; ``G_j = G_parent R_j, p_j = p_parent + G_parent (J_j - J_parent)``.
+``from_rot6d`` / ``from_axis_angle`` take the flat BEAT2 vectors (330 / 165).
+
+Where the rest joints come from:
+
+- ``SmplxSkeleton.from_model(path, betas)``: the user's SMPL-X model file (``SMPLX_NEUTRAL_2020.npz`` and the other
+  genders; licence-gated, never bundled or downloaded). ``J = J_regressor (v_template + shapedirs[:, :, :K] betas)``
+  with K = min(len(betas), shape components), the shape components being 300 when ``shapedirs`` holds 400 (300
+  shape + 100 expression, the 2020 files) and 10 otherwise, as the ``smplx`` package reads them. These are the
+  model's own joints: SMPL-X regresses them from the shaped rest mesh before pose blend shapes, and its 55 output
+  joints are their forward kinematics. The file's ``kintree_table`` must be SMPL-X's tree.
+- ``SmplxSkeleton.stand_in()``: hipkit's built-in skeleton, SMPL-X's tree with the rest joints of ``STAND_IN_REST``
+  (rounded values of an average adult in SMPL-X's frame: y up, x the subject's left, z forward; hipkit's own
+  numbers, not the model's), so that tests and the embedded corpus run anywhere. Expect positions to differ from
+  a real model's by centimetres; metrics on joints are comparable between runs on the same skeleton only.
+"""
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from hipkit.data.rotations import axis_angle_to_matrix, rot6d_to_matrix
+from hipkit.data.smplx_layout import NUM_SMPLX_JOINTS, SMPLX_JOINTS, SMPLX_PARENTS
+
+_SHAPE_SPACE, _EXPRESSION_SPACE = 300, 100
+
+_LEFT_REST = {  # the left side; the right side mirrors x
+    "hip": (0.060, -0.440, 0.000), "knee": (0.105, -0.820, 0.005), "ankle": (0.090, -1.220, -0.030),
+    "foot": (0.115, -1.280, 0.090), "collar": (0.075, 0.080, -0.005), "shoulder": (0.170, 0.115, -0.015),
+    "elbow": (0.425, 0.090, -0.035), "wrist": (0.680, 0.095, -0.035), "eye": (0.030, 0.290, 0.085),
+    "index1": (0.775, 0.090, 0.025), "index2": (0.810, 0.088, 0.025), "index3": (0.835, 0.085, 0.025),
+    "middle1": (0.780, 0.092, 0.000), "middle2": (0.820, 0.090, 0.000), "middle3": (0.848, 0.087, 0.000),
+    "pinky1": (0.755, 0.085, -0.045), "pinky2": (0.778, 0.083, -0.045), "pinky3": (0.795, 0.081, -0.045),
+    "ring1": (0.770, 0.088, -0.022), "ring2": (0.805, 0.086, -0.022), "ring3": (0.830, 0.083, -0.022),
+    "thumb1": (0.715, 0.075, 0.030), "thumb2": (0.740, 0.065, 0.050), "thumb3": (0.765, 0.060, 0.065),
+}
+_CENTRE_REST = {
+    "pelvis": (0.0, -0.350, 0.010), "spine1": (0.0, -0.240, -0.010), "spine2": (0.0, -0.100, 0.015),
+    "spine3": (0.0, -0.045, 0.015), "neck": (0.0, 0.165, -0.020), "head": (0.0, 0.255, 0.030),
+    "jaw": (0.0, 0.225, 0.050),
+}
+
+
+def _stand_in_rest() -> np.ndarray:
+    rest = []
+    for name in SMPLX_JOINTS:
+        side, _, part = name.partition("_")
+        if name in _CENTRE_REST:
+            rest.append(_CENTRE_REST[name])
+        else:
+            x, y, z = _LEFT_REST[part]
+            rest.append((x if side == "left" else -x, y, z))
+    return np.array(rest)
+
+
+STAND_IN_REST: np.ndarray = _stand_in_rest()  # (55, 3) metres, SMPL-X joint order
+
+
+class SmplxSkeleton:
+    """SMPL-X's kinematic tree with rest joints ``rest`` (55, 3) metres."""
+
+    def __init__(self, rest: np.ndarray | torch.Tensor, source: str) -> None:
+        rest = torch.as_tensor(np.asarray(rest, dtype=np.float64))
+        if rest.shape != (NUM_SMPLX_JOINTS, 3):
+            raise ValueError(f"{source}: rest joints must be ({NUM_SMPLX_JOINTS}, 3), got {tuple(rest.shape)}")
+        self.rest, self.source = rest, source
+        parents = torch.tensor(SMPLX_PARENTS[1:])
+        self.offsets = torch.cat([rest[:1], rest[1:] - rest[parents]])  # (55, 3): J_0, then J_j - J_parent
+
+    @classmethod
+    def stand_in(cls) -> SmplxSkeleton:
+        """hipkit's built-in skeleton (``STAND_IN_REST``)."""
+        return cls(STAND_IN_REST, "hipkit's stand-in SMPL-X skeleton")
+
+    @classmethod
+    def from_model(cls, path: Path | str, betas: np.ndarray | None = None) -> SmplxSkeleton:
+        """Rest joints of a SMPL-X model ``.npz`` shaped by ``betas`` (B,) (e.g. a BEAT2 file's 300)."""
+        path = Path(path)
+        try:
+            npz = np.load(path, allow_pickle=False)
+        except (OSError, ValueError, zipfile.BadZipFile, EOFError) as error:
+            raise ValueError(f"{path}: cannot read a SMPL-X model .npz ({error})") from error
+        if not isinstance(npz, np.lib.npyio.NpzFile):
+            raise ValueError(f"{path}: a single .npy array, expected a SMPL-X model .npz")
+        with npz:
+            missing = sorted({"v_template", "shapedirs", "J_regressor", "kintree_table"} - set(npz.files))
+            if missing:
+                raise ValueError(f"{path}: not a SMPL-X model file, missing {missing}")
+            template, shapedirs = npz["v_template"], npz["shapedirs"]
+            regressor, tree = npz["J_regressor"], npz["kintree_table"]
+        vertices = len(template)
+        if template.shape != (vertices, 3) or shapedirs.shape[:2] != (vertices, 3) \
+                or regressor.shape != (NUM_SMPLX_JOINTS, vertices):
+            raise ValueError(f"{path}: expected v_template (V, 3), shapedirs (V, 3, C), J_regressor "
+                             f"({NUM_SMPLX_JOINTS}, V); got {template.shape}, {shapedirs.shape}, {regressor.shape}")
+        parents = np.asarray(tree[0][:NUM_SMPLX_JOINTS], dtype=np.int64)
+        parents[0] = -1  # the files store the root's parent as 2**32 - 1
+        if parents.tolist() != SMPLX_PARENTS:
+            raise ValueError(f"{path}: kintree_table is not SMPL-X's 55-joint tree")
+        shaped = template.astype(np.float64)
+        if betas is not None and len(betas):
+            components = _SHAPE_SPACE if shapedirs.shape[2] >= _SHAPE_SPACE + _EXPRESSION_SPACE else 10
+            k = min(len(betas), components, shapedirs.shape[2])
+            shaped = shaped + shapedirs[:, :, :k].astype(np.float64) @ np.asarray(betas[:k], dtype=np.float64)
+        return cls(regressor.astype(np.float64) @ shaped, str(path))
+
+    def positions(self, rotations: torch.Tensor, translation: torch.Tensor | None = None) -> torch.Tensor:
+        """Local rotations (..., 55, 3, 3), translation (..., 3) or None -> joint positions (..., 55, 3)."""
+        if rotations.shape[-3:] != (NUM_SMPLX_JOINTS, 3, 3):
+            raise ValueError(f"rotations must be (..., {NUM_SMPLX_JOINTS}, 3, 3), got {tuple(rotations.shape)}")
+        offsets = self.offsets.to(rotations)
+        glob, pos = [rotations[..., 0, :, :]], [offsets[0].expand(*rotations.shape[:-3], 3)]
+        if translation is not None:
+            pos[0] = pos[0] + translation
+        for j in range(1, NUM_SMPLX_JOINTS):
+            parent = SMPLX_PARENTS[j]
+            glob.append(glob[parent] @ rotations[..., j, :, :])
+            pos.append(pos[parent] + glob[parent] @ offsets[j])
+        return torch.stack(pos, dim=-2)
+
+    def from_rot6d(self, rot6d: torch.Tensor, translation: torch.Tensor | None = None) -> torch.Tensor:
+        """BEAT2 rot6d (..., 330) [, translation (..., 3)] -> joint positions (..., 55, 3)."""
+        return self.positions(rot6d_to_matrix(rot6d.reshape(*rot6d.shape[:-1], NUM_SMPLX_JOINTS, 6)), translation)
+
+    def from_axis_angle(self, poses: torch.Tensor, translation: torch.Tensor | None = None) -> torch.Tensor:
+        """BEAT2 axis-angle ``poses`` (..., 165) [, translation (..., 3)] -> joint positions (..., 55, 3)."""
+        return self.positions(axis_angle_to_matrix(poses.reshape(*poses.shape[:-1], NUM_SMPLX_JOINTS, 3)),
+                              translation)
