@@ -9,7 +9,8 @@ from beat_fixture_files import FrameEnergy, write_corpus
 import hipkit.data.prepare as prepare_module
 from hipkit.audio.text import Vocabulary
 from hipkit.data.cache import PreprocessCache
-from hipkit.data.datamodule import BeatDataModule, word_ids
+from hipkit.data.corpus_datamodule import word_ids
+from hipkit.data.datamodule import BeatDataModule
 from hipkit.data.synth import synthesize
 
 STEMS = ["2_scott_0_9_9", "2_scott_0_57_57", "2_scott_0_1_1", "4_lawrence_0_10_10", "4_lawrence_0_58_58",

@@ -116,9 +116,15 @@ def prepare(root: Path = Path("data/embedded"), cache_dir: Path = Path("data/cac
             skipped[file.stem] = str(error)
             continue
         takes.append(CachedTake(file.stem, file.name.split, file.name.speaker, path))
+    return finish(cache, takes, skipped, root, speakers)
+
+
+def finish(cache: PreprocessCache, takes: list[CachedTake], skipped: dict[str, str], root: Path,
+           speakers: list[int]) -> PreparedCorpus:
+    """Warn about the skipped files, refuse an empty corpus, write the cache's manifest (last)."""
     if skipped:
         report = "\n".join(f"  {problem}" for problem in skipped.values())
-        warnings.warn(f"skipped {len(skipped)} bad file(s) under {root}:\n{report}", stacklevel=2)
+        warnings.warn(f"skipped {len(skipped)} bad file(s) under {root}:\n{report}", stacklevel=3)
     if not takes:
         raise ValueError(f"no usable takes of speakers {list(speakers)} under {root}")
     cache.write_manifest([{"stem": t.stem, "split": t.split, "speaker": t.speaker, "file": t.path.name}

@@ -54,18 +54,19 @@ def window_starts(raw_pose: np.ndarray, length: int, stride: int, drop_static: b
 
 @dataclass
 class Track:
-    """One file ready to serve: per-frame arrays of length N (``FRAME_KEYS``), audio (S,), speaker index."""
+    """One file ready to serve: per-frame arrays of length N (``FRAME_KEYS``) at ``fps``, audio (S,), speaker index."""
 
     name: str
     frames: dict[str, np.ndarray]
     audio: np.ndarray
     speaker: int
+    fps: int = POSE_FPS
 
     def item(self, start: int, length: int, samples: int | None = None) -> dict[str, torch.Tensor]:
-        """Frames [start, start + length) and ``samples`` audio samples (default BEAT's window) as tensors."""
+        """Frames [start, start + length) and ``samples`` audio samples (default the window's) as tensors."""
         item = {k: torch.from_numpy(np.ascontiguousarray(v[start:start + length])) for k, v in self.frames.items()}
-        first = audio_start(start)
-        samples = audio_length(length) if samples is None else samples
+        first = audio_start(start, self.fps)
+        samples = audio_length(length, self.fps) if samples is None else samples
         item["audio"] = torch.from_numpy(np.ascontiguousarray(self.audio[first:first + samples]))
         item["speaker"] = torch.tensor(self.speaker, dtype=torch.int64)
         return item

@@ -17,7 +17,7 @@ import numpy as np
 
 from hipkit.audio.text import PAD, Vocabulary
 from hipkit.data.annotations import first_containing, read_textgrid_words
-from hipkit.data.datamodule import word_ids
+from hipkit.data.corpus_datamodule import word_ids
 from hipkit.data.synth.styles import EMOTIONS
 
 
