@@ -1,11 +1,17 @@
-"""Every shipped recipe (and every ablation override on top of hip_full) parses and instantiates its model and data."""
+"""Every shipped recipe (and every ablation override on top of hip_full) parses and instantiates its model and data;
+the BEAT2 recipe also fits on the embedded corpus in BEAT2's format."""
+import json
+import os
 from pathlib import Path
 
 import lightning as L
+import numpy as np
 import pytest
 import torch
+from shrink import tiny_args
 
-from hipkit.data.datamodule import BeatDataModule
+from hipkit.data.corpus_datamodule import CachedCorpusDataModule
+from hipkit.generate import generate
 from hipkit.lightning_cli import HipkitCLI
 
 RECIPES = Path(__file__).parents[1] / "recipes"
@@ -21,8 +27,9 @@ def build(tmp_path, *configs: Path) -> HipkitCLI:
                          ids=lambda p: p.stem)
 def test_recipe_instantiates(recipe, tmp_path):
     cli = build(tmp_path, recipe)
-    assert isinstance(cli.model, L.LightningModule) and isinstance(cli.datamodule, BeatDataModule)
+    assert isinstance(cli.model, L.LightningModule) and isinstance(cli.datamodule, CachedCorpusDataModule)
     assert cli.datamodule.root == tmp_path / "corpus"
+    assert getattr(cli.model, "layout", cli.datamodule.layout) is cli.datamodule.layout  # a model of poses fits its data
 
 
 @pytest.mark.parametrize("variant", sorted((RECIPES / "variants").glob("*.yaml")), ids=lambda p: p.stem)
@@ -75,3 +82,17 @@ def test_beat_recipe_is_the_papers_setting_and_builds_with_local_models(tmp_path
     assert type(optimizer) is torch.optim.Adam and optimizer.defaults["lr"] == 5e-4
     for stage in (model.pd, model.face):
         assert type(stage.configure_optimizers()) is torch.optim.Adam and stage.configure_optimizers().defaults["lr"] == 5e-4
+
+
+def test_beat2_recipe_fits_on_the_embedded_corpus_in_beat2_format(tmp_path):
+    HipkitCLI(args=["fit", "--config", str(RECIPES / "hip_beat2.yaml"), *tiny_args(tmp_path),
+                    "--data.init_args.embedded_beat", str(tmp_path / "beat"), "--data.init_args.speakers", "[2, 4, 6, 8]",
+                    "--trainer.limit_val_batches", "1", "--run_name", "beat2"])
+    assert (tmp_path / "corpus" / "train_test_split.csv").is_file() and (tmp_path / "beat" / "synth.json").is_file()
+    run = Path(os.environ["HIPKIT_RUNS"]) / "beat2"
+    metrics = json.loads((run / "test_metrics.json").read_text())
+    assert np.isfinite(metrics["test/loss"]) and not any(key.endswith("FGD") for key in metrics)
+    checkpoint = torch.load(run / "checkpoints" / "last.ckpt", weights_only=True)
+    assert checkpoint["hipkit_data"]["pose_mean"].shape == (333,) and checkpoint["hipkit_data"]["pose_fps"] == 30
+    with pytest.raises(ValueError, match="a model of pose layout 'beat2'; hipkit generate writes BEAT v1 takes"):
+        generate(run / "checkpoints" / "last.ckpt", tmp_path / "speech.wav", tmp_path / "out")

@@ -5,7 +5,7 @@ import pytest
 import soundfile as sf
 import torch
 
-from hipkit.data.beat2 import Beat2Dataset, read_beat2_npz, read_split_csv, speaker_of, to_rot6d
+from hipkit.data.beat2 import Beat2Dataset, emotion_of, read_beat2_npz, read_split_csv, speaker_of, to_rot6d
 from hipkit.data.smplx_layout import PART_JOINTS, PART_ROT6D, SMPLX_JOINTS, rot6d_columns
 
 SR = 16000
@@ -155,3 +155,12 @@ def test_dataset_rejects_wrong_rates(root):
     sf.write(root / "wave16k" / "2_scott_0_1_1.wav", _audio(8000), 8000)
     with pytest.raises(ValueError, match="2_scott_0_1_1.wav: sample rate 8000"):
         Beat2Dataset(root, split="test")
+
+
+def test_emotion_from_the_take_name():
+    takes = {"2_scott_0_1_1": 0, "2_scott_0_64_64": 0, "2_scott_0_65_65": 1, "2_scott_0_80_80": 2,
+             "2_scott_0_81_81": 3, "2_scott_0_94_94": 4, "2_scott_0_95_95": 5, "2_scott_0_110_110": 6,
+             "2_scott_0_118_118": 7, "2_scott_1_70_70": 0}  # a conversation (type 1) is neutral
+    assert {take: emotion_of(take) for take in takes} == takes
+    with pytest.raises(ValueError, match="BEAT2 id 'scott' is not"):
+        emotion_of("scott")

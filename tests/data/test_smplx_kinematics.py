@@ -95,7 +95,7 @@ def test_bad_model_files_are_reported(tmp_path):
     with pytest.raises(ValueError, match=r"partial\.npz: not a SMPL-X model file, missing \['J_regressor', "):
         SmplxSkeleton.from_model(tmp_path / "partial.npz")
     (tmp_path / "text.npz").write_text("not a zip")
-    with pytest.raises(ValueError, match=r"text\.npz: cannot read a SMPL-X model \.npz"):
+    with pytest.raises(ValueError, match=r"text\.npz: cannot read as npz .*expected a SMPL-X model \.npz"):
         SmplxSkeleton.from_model(tmp_path / "text.npz")
     with pytest.raises(ValueError, match=r"rotations must be \(\.\.\., 55, 3, 3\)"):
         SmplxSkeleton.stand_in().positions(torch.zeros(2, 54, 3, 3))

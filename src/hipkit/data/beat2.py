@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import csv
 import warnings
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,6 +25,7 @@ import soundfile as sf
 import torch
 from torch.utils.data import Dataset
 
+from hipkit.data.npz import open_npz
 from hipkit.data.rotations import axis_angle_to_rot6d
 from hipkit.data.smplx_layout import POSE_DIM
 from hipkit.data.windows import AUDIO_RATE, audio_length, audio_start, window_count
@@ -49,13 +49,7 @@ class Beat2Motion:
 def read_beat2_npz(path: str | Path) -> Beat2Motion:
     """Read and validate a BEAT2 npz; errors name the file and the field."""
     path = Path(path)
-    try:
-        npz = np.load(path, allow_pickle=False)
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as error:
-        raise ValueError(f"{path}: cannot read as npz ({error})") from error
-    if not isinstance(npz, np.lib.npyio.NpzFile):
-        raise ValueError(f"{path}: a single .npy array, expected an npz archive with fields {list(_FIELDS)}")
-    with npz:
+    with open_npz(path, f"an npz archive with fields {list(_FIELDS)}") as npz:
         missing = [f for f in (*_FIELDS, "mocap_frame_rate") if f not in npz.files]
         if missing:
             raise ValueError(f"{path}: missing field(s) {missing} (BEAT2 smplxflame_30 npz has {list(_FIELDS)} "
@@ -115,6 +109,24 @@ def speaker_of(file_id: str) -> int:
     if not head.isdigit():
         raise ValueError(f"BEAT2 id {file_id!r} does not start with a speaker number")
     return int(head)
+
+
+# BEAT's emotion of an English speech take by its number (conversations are neutral): classes in
+# ``hipkit.data.annotations`` order (neutral, happiness, anger, sadness, contempt, surprise, fear, disgust).
+_SPEECH_EMOTION_STARTS = (1, 65, 73, 81, 87, 95, 103, 111)
+
+
+def emotion_of(file_id: str) -> int:
+    """Emotion class of a ``<spk>_<name>_<type>_<a>_<b>`` take from BEAT's naming rule (type 0 = speech: takes
+    1-64 neutral, 65-72 happiness, 73-80 anger, 81-86 sadness, 87-94 contempt, 95-102 surprise, 103-110 fear,
+    111-118 disgust; other types neutral). EMAGE's loader reads the type from the wrong field and always gets 0
+    (PantoMatrix #112)."""
+    fields = file_id.split("_")
+    if len(fields) < 5 or not (fields[2].isdigit() and fields[3].isdigit()):
+        raise ValueError(f"BEAT2 id {file_id!r} is not '<speaker>_<name>_<type>_<first>_<last>'")
+    if int(fields[2]) != 0:
+        return 0
+    return sum(int(fields[3]) >= start for start in _SPEECH_EMOTION_STARTS) - 1
 
 
 @dataclass

@@ -20,12 +20,12 @@ Where the rest joints come from:
 """
 from __future__ import annotations
 
-import zipfile
 from pathlib import Path
 
 import numpy as np
 import torch
 
+from hipkit.data.npz import open_npz
 from hipkit.data.rotations import axis_angle_to_matrix, rot6d_to_matrix
 from hipkit.data.smplx_layout import NUM_SMPLX_JOINTS, SMPLX_JOINTS, SMPLX_PARENTS
 
@@ -83,13 +83,7 @@ class SmplxSkeleton:
     def from_model(cls, path: Path | str, betas: np.ndarray | None = None) -> SmplxSkeleton:
         """Rest joints of a SMPL-X model ``.npz`` shaped by ``betas`` (B,) (e.g. a BEAT2 file's 300)."""
         path = Path(path)
-        try:
-            npz = np.load(path, allow_pickle=False)
-        except (OSError, ValueError, zipfile.BadZipFile, EOFError) as error:
-            raise ValueError(f"{path}: cannot read a SMPL-X model .npz ({error})") from error
-        if not isinstance(npz, np.lib.npyio.NpzFile):
-            raise ValueError(f"{path}: a single .npy array, expected a SMPL-X model .npz")
-        with npz:
+        with open_npz(path, "a SMPL-X model .npz") as npz:
             missing = sorted({"v_template", "shapedirs", "J_regressor", "kintree_table"} - set(npz.files))
             if missing:
                 raise ValueError(f"{path}: not a SMPL-X model file, missing {missing}")

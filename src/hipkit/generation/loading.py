@@ -20,6 +20,7 @@ import torch
 import yaml
 
 from hipkit.audio.base import AudioEncoder
+from hipkit.data.layout import BEAT
 from hipkit.systems.base import System
 
 REQUIRED_DATA = ("pose_mean", "pose_std", "face_mean", "face_std", "face_names", "vocab", "speaker_ids", "pose_fps",
@@ -126,6 +127,10 @@ def load_system(ckpt: Path, config: Path | None = None) -> LoadedSystem:
                          f"with another config?): {str(error)[:600]}") from None
     system.data_info = data
     system.eval()
+    layout = getattr(system, "layout", BEAT)
+    if layout is not BEAT:
+        raise ValueError(f"{ckpt}: a model of pose layout {layout.name!r}; hipkit generate writes BEAT v1 takes (the "
+                         "141-d layout) and has no BEAT2 (SMPL-X npz) writer yet")
     if float(encoder.fps) != float(data["pose_fps"]):
         raise ValueError(f"{config_path}: the audio encoder runs at {encoder.fps} fps but the system was trained at "
                          f"{data['pose_fps']} fps")

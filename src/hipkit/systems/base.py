@@ -5,11 +5,12 @@ from pathlib import Path
 
 import lightning as L
 import torch
+from lightning.pytorch.utilities import rank_zero_warn
 from torch import nn
 
 from hipkit.components.base import load_word_vectors
 from hipkit.components.fgd_autoencoder import FGDAutoencoder
-from hipkit.data.layout import PoseLayout
+from hipkit.data.layout import BEAT, PoseLayout
 from hipkit.systems import file_states
 from hipkit.systems.evaluation import GestureEvaluation
 
@@ -93,6 +94,10 @@ class System(L.LightningModule):
             "speaker_ids": list(datamodule.speaker_ids), "pose_fps": float(datamodule.pose_fps),
             "audio_feature_mean": torch.from_numpy(feature_mean), "audio_feature_std": torch.from_numpy(feature_std),
         }
+        if getattr(datamodule, "layout", BEAT) is not BEAT:
+            rank_zero_warn(f"{type(datamodule).__name__} serves layout {datamodule.layout.name!r}: hipkit's metrics "
+                           "are BEAT v1's (141-d poses), so only the losses are logged")
+            return
         self.evaluations = nn.ModuleDict({
             "val": GestureEvaluation(stats, names, self.fgd, beat_align=False, mode=self.metrics_mode),
             "test": GestureEvaluation(stats, names, self.fgd, beat_align=True, mode=self.metrics_mode),
