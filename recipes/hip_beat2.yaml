@@ -3,7 +3,7 @@
 # embedded corpus written in BEAT2's format (data/embedded_beat2, converted from data/embedded when absent);
 # point data.init_args.root at a BEAT2 folder (beat_english_v2.0.0) to train on BEAT2 itself.
 # The body decoder produces every channel but the fingers (153), the hand decoder the 30 finger joints (180):
-# docs/FIDELITY.md "BEAT2". No FGD yet (EMAGE's evaluator is not built): the run logs its losses only.
+# docs/FIDELITY.md "BEAT2". BEAT2's evaluator is not wired into training yet: the run logs its losses only.
 seed_everything: 0
 trainer:
   max_epochs: 40
