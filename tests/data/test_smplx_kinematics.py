@@ -99,3 +99,18 @@ def test_bad_model_files_are_reported(tmp_path):
         SmplxSkeleton.from_model(tmp_path / "text.npz")
     with pytest.raises(ValueError, match=r"rotations must be \(\.\.\., 55, 3, 3\)"):
         SmplxSkeleton.stand_in().positions(torch.zeros(2, 54, 3, 3))
+
+
+def test_the_models_mean_hand_pose_is_added_unless_flat(tmp_path):
+    arrays = _model_file(tmp_path / "m.npz", 400)
+    mean = np.random.default_rng(2).normal(scale=0.3, size=90)
+    np.savez(tmp_path / "hands.npz", **arrays, hands_meanl=mean[:45], hands_meanr=mean[45:])
+    skeleton = SmplxSkeleton.from_model(tmp_path / "hands.npz")
+    flat = SmplxSkeleton.from_model(tmp_path / "hands.npz", flat_hand_mean=True)
+    poses = 0.2 * torch.randn(4, 165, dtype=torch.float64)
+    with_mean = poses.clone()
+    with_mean[:, 75:] += torch.from_numpy(mean)  # left hand 25-39 (75:120), right hand 40-54 (120:165)
+    torch.testing.assert_close(skeleton.from_axis_angle(poses), flat.from_axis_angle(with_mean))
+    torch.testing.assert_close(skeleton.from_rot6d(axis_angle_to_rot6d(poses)), skeleton.from_axis_angle(poses))
+    assert not torch.allclose(skeleton.from_axis_angle(poses), flat.from_axis_angle(poses))
+    assert SmplxSkeleton.from_model(tmp_path / "m.npz").hand_mean is None  # a file without means: none added

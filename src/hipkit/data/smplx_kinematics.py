@@ -12,7 +12,9 @@ Where the rest joints come from:
   with K = min(len(betas), shape components), the shape components being 300 when ``shapedirs`` holds 400 (300
   shape + 100 expression, the 2020 files) and 10 otherwise, as the ``smplx`` package reads them. These are the
   model's own joints: SMPL-X regresses them from the shaped rest mesh before pose blend shapes, and its 55 output
-  joints are their forward kinematics. The file's ``kintree_table`` must be SMPL-X's tree.
+  joints are their forward kinematics. The file's ``kintree_table`` must be SMPL-X's tree. As the ``smplx`` package
+  does by default (``flat_hand_mean=False``, which EMAGE's evaluation keeps), the model's mean hand pose
+  (``hands_meanl``, ``hands_meanr``) is added to the fingers' axis-angles before forward kinematics.
 - ``SmplxSkeleton.stand_in()``: hipkit's built-in skeleton, SMPL-X's tree with the rest joints of ``STAND_IN_REST``
   (rounded values of an average adult in SMPL-X's frame: y up, x the subject's left, z forward; hipkit's own
   numbers, not the model's), so that tests and the embedded corpus run anywhere. Expect positions to differ from
@@ -26,10 +28,11 @@ import numpy as np
 import torch
 
 from hipkit.data.npz import open_npz
-from hipkit.data.rotations import axis_angle_to_matrix, rot6d_to_matrix
+from hipkit.data.rotations import axis_angle_to_matrix, rot6d_to_axis_angle, rot6d_to_matrix
 from hipkit.data.smplx_layout import NUM_SMPLX_JOINTS, SMPLX_JOINTS, SMPLX_PARENTS
 
 _SHAPE_SPACE, _EXPRESSION_SPACE = 300, 100
+HAND_POSE_DIM = 90  # axis-angles of the 30 finger joints (25-54), the poses' last columns
 
 _LEFT_REST = {  # the left side; the right side mirrors x
     "hip": (0.060, -0.440, 0.000), "knee": (0.105, -0.820, 0.005), "ankle": (0.090, -1.220, -0.030),
@@ -66,11 +69,14 @@ STAND_IN_REST: np.ndarray = _stand_in_rest()  # (55, 3) metres, SMPL-X joint ord
 class SmplxSkeleton:
     """SMPL-X's kinematic tree with rest joints ``rest`` (55, 3) metres."""
 
-    def __init__(self, rest: np.ndarray | torch.Tensor, source: str) -> None:
+    def __init__(self, rest: np.ndarray | torch.Tensor, source: str, hand_mean: np.ndarray | None = None) -> None:
         rest = torch.as_tensor(np.asarray(rest, dtype=np.float64))
         if rest.shape != (NUM_SMPLX_JOINTS, 3):
             raise ValueError(f"{source}: rest joints must be ({NUM_SMPLX_JOINTS}, 3), got {tuple(rest.shape)}")
+        if hand_mean is not None and np.shape(hand_mean) != (HAND_POSE_DIM,):
+            raise ValueError(f"{source}: the hand mean pose must be ({HAND_POSE_DIM},), got {np.shape(hand_mean)}")
         self.rest, self.source = rest, source
+        self.hand_mean = None if hand_mean is None else torch.as_tensor(np.asarray(hand_mean, dtype=np.float64))
         parents = torch.tensor(SMPLX_PARENTS[1:])
         self.offsets = torch.cat([rest[:1], rest[1:] - rest[parents]])  # (55, 3): J_0, then J_j - J_parent
 
@@ -80,8 +86,10 @@ class SmplxSkeleton:
         return cls(STAND_IN_REST, "hipkit's stand-in SMPL-X skeleton")
 
     @classmethod
-    def from_model(cls, path: Path | str, betas: np.ndarray | None = None) -> SmplxSkeleton:
-        """Rest joints of a SMPL-X model ``.npz`` shaped by ``betas`` (B,) (e.g. a BEAT2 file's 300)."""
+    def from_model(cls, path: Path | str, betas: np.ndarray | None = None,
+                   flat_hand_mean: bool = False) -> SmplxSkeleton:
+        """Rest joints of a SMPL-X model ``.npz`` shaped by ``betas`` (B,) (e.g. a BEAT2 file's 300); unless
+        ``flat_hand_mean``, the model's mean hand pose is added to the finger poses (``hand_mean``)."""
         path = Path(path)
         with open_npz(path, "a SMPL-X model .npz") as npz:
             missing = sorted({"v_template", "shapedirs", "J_regressor", "kintree_table"} - set(npz.files))
@@ -89,6 +97,7 @@ class SmplxSkeleton:
                 raise ValueError(f"{path}: not a SMPL-X model file, missing {missing}")
             template, shapedirs = npz["v_template"], npz["shapedirs"]
             regressor, tree = npz["J_regressor"], npz["kintree_table"]
+            means = [npz[key] for key in ("hands_meanl", "hands_meanr") if key in npz.files]
         vertices = len(template)
         if template.shape != (vertices, 3) or shapedirs.shape[:2] != (vertices, 3) \
                 or regressor.shape != (NUM_SMPLX_JOINTS, vertices):
@@ -103,7 +112,8 @@ class SmplxSkeleton:
             components = _SHAPE_SPACE if shapedirs.shape[2] >= _SHAPE_SPACE + _EXPRESSION_SPACE else 10
             k = min(len(betas), components, shapedirs.shape[2])
             shaped = shaped + shapedirs[:, :, :k].astype(np.float64) @ np.asarray(betas[:k], dtype=np.float64)
-        return cls(regressor.astype(np.float64) @ shaped, str(path))
+        hand_mean = None if flat_hand_mean or len(means) < 2 else np.concatenate([np.ravel(m) for m in means])
+        return cls(regressor.astype(np.float64) @ shaped, str(path), hand_mean)
 
     def positions(self, rotations: torch.Tensor, translation: torch.Tensor | None = None) -> torch.Tensor:
         """Local rotations (..., 55, 3, 3), translation (..., 3) or None -> joint positions (..., 55, 3)."""
@@ -121,9 +131,14 @@ class SmplxSkeleton:
 
     def from_rot6d(self, rot6d: torch.Tensor, translation: torch.Tensor | None = None) -> torch.Tensor:
         """BEAT2 rot6d (..., 330) [, translation (..., 3)] -> joint positions (..., 55, 3)."""
+        if self.hand_mean is not None:  # the mean is added to the fingers' axis-angles, as the model does
+            return self.from_axis_angle(rot6d_to_axis_angle(rot6d), translation)
         return self.positions(rot6d_to_matrix(rot6d.reshape(*rot6d.shape[:-1], NUM_SMPLX_JOINTS, 6)), translation)
 
     def from_axis_angle(self, poses: torch.Tensor, translation: torch.Tensor | None = None) -> torch.Tensor:
         """BEAT2 axis-angle ``poses`` (..., 165) [, translation (..., 3)] -> joint positions (..., 55, 3)."""
+        if self.hand_mean is not None:
+            fingers = poses[..., -HAND_POSE_DIM:] + self.hand_mean.to(poses)
+            poses = torch.cat([poses[..., :-HAND_POSE_DIM], fingers], dim=-1)
         return self.positions(axis_angle_to_matrix(poses.reshape(*poses.shape[:-1], NUM_SMPLX_JOINTS, 3)),
                               translation)
