@@ -114,6 +114,9 @@ def test_body_and_hands_mixtures_write_their_own_channels_and_default_is_one_mix
     assert torch.all(hands == 0) and torch.all(body.abs().sum(-1) > 0)
     with pytest.raises(ValueError, match="mixtures must be 'whole' or 'body_hands'"):
         PeriodicEnhancer(7, mixtures="body_and_hands")
+    assert PeriodicEnhancer(7, out_dim=141).experts[-1].weight.shape[-1] == 141  # run configs from before layouts
+    with pytest.raises(ValueError, match="out_dim=30 must be the width of the pose layout 'beat' \\(141\\)"):
+        PeriodicEnhancer(7, out_dim=30)
 
 
 def test_mixtures_follow_the_pose_layout():

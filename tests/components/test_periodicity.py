@@ -158,3 +158,4 @@ def test_training_step_learns_on_a_fixed_batch(make_batch):
         losses.append(loss.item())
     assert losses[-1] < 0.9 * losses[0]
     assert pd.training_step(batch, 0).ndim == 0
+

@@ -111,7 +111,7 @@ def test_hip_trains_on_beat2_data(tmp_path):
     torch.manual_seed(0)
     model = HIP(FusionNet(1, dm.vocab_size, face_dim=0, word_dim=4, hidden=8, out_dim=8),
                 BodyDecoder(8, hidden=8, layout="beat2"), HandDecoder(8, hidden=8, layout="beat2"),
-                pd=PeriodicityDisentanglement(channels=2, window=9, hidden=8, layout="beat2"),
+                pd=PeriodicityDisentanglement(channels=2, window=9, hidden=8, fps=30, layout="beat2"),
                 enhancer=PeriodicEnhancer(8, channels=2, lstm_hidden=8, experts=2, gate_hidden=8, expert_hidden=8,
                                           layout="beat2"), pose_loss="geodesic")
     trainer = L.Trainer(max_epochs=2, logger=False, enable_checkpointing=False, enable_progress_bar=False,

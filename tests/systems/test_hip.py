@@ -237,7 +237,7 @@ def make_beat2_hip(**kwargs):
     return HIP(
         fusion=FusionNet(A, V, face_dim=0, word_dim=4, hidden=H, out_dim=H),
         body=BodyDecoder(H, hidden=H, layout="beat2"), hands=HandDecoder(H, hidden=H, layout="beat2"),
-        pd=make_pd(layout="beat2"),
+        pd=make_pd(layout="beat2", fps=30),
         enhancer=PeriodicEnhancer(H, channels=3, lstm_hidden=H, experts=3, gate_hidden=H, expert_hidden=H,
                                   layout="beat2"),
         **kwargs,
@@ -271,7 +271,7 @@ def test_a_model_of_another_layout_than_the_data_is_refused():
     class Beat2Data:
         layout = BEAT2
 
-    with pytest.raises(ValueError, match="HIP.layout='beat' but the data's poses have layout 'beat2': set layout: "
-                                         "beat2 in the recipe's model"):
+    with pytest.raises(ValueError, match="HIP.layout='beat' but the data's poses have layout 'beat2': build the "
+                                         "model from components of the data's layout"):
         check_data_dims(make_hip(face=False, periodic=False), Beat2Data())
     check_data_dims(make_beat2_hip(), Beat2Data())  # the same layout passes

@@ -74,10 +74,14 @@ class PeriodicEnhancer(Component):
         detach_features: bool = True,
         mixtures: Literal["whole", "body_hands"] = "whole",
         layout: str = "beat",
+        out_dim: int | None = None,
     ) -> None:
         super().__init__()
         if mixtures not in ("whole", "body_hands"):
             raise ValueError(f"mixtures must be 'whole' or 'body_hands', got {mixtures!r}")
+        if out_dim is not None and out_dim != pose_layout(layout).dim:  # run configs before layouts hold out_dim
+            raise ValueError(f"out_dim={out_dim} must be the width of the pose layout {layout!r} "
+                             f"({pose_layout(layout).dim}); the layout sets it, leave out_dim out")
         gate_dims = {"symbols": 4 * channels, "symbols_circular": 5 * channels, "phase": channels,
                      "manifold": 2 * channels}
         if gate_input not in gate_dims:

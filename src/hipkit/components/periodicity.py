@@ -24,6 +24,9 @@ Choices and fidelity notes (HIP §III-B eqs. 1-6; DeepPhase's PAE, AI4Animation 
   normalised pose (what eqs. 5-6 reconstruct). No input normalisation (as DeepPhase).
 - Loss (eq. 6): mean L1 + velocity_weight * mean L1 of first differences (unit dt = one frame); lambda_u is not
   given in the paper (default 1.0).
+- ``fps`` is the frame rate of the signal the PD reads (default 15, BEAT's; a BEAT2 recipe sets 30): F, S and the
+  time vector are in its seconds. Nothing checks it against the layout, since ``hipkit analyze`` runs a PD on takes
+  at their own rate.
 - Windows: odd W (default 33, the longest odd window inside a 34-frame clip; 2.2 s at 15 fps) centred on a pivot
   frame, indices clamped to the clip (edge frames repeated, DeepPhase's rule). ``sequence_parameters`` gives
   per-frame parameters either with one window centred on every frame (``mode="sliding"``, stride 1, DeepPhase) or,

@@ -24,7 +24,7 @@ def check_data_dims(model: nn.Module, datamodule: L.LightningDataModule) -> None
         own = getattr(module, "layout", None)
         if isinstance(layout, PoseLayout) and isinstance(own, PoseLayout) and own is not layout:
             raise ValueError(f"{where}.layout={own.name!r} but the data's poses have layout {layout.name!r}: "
-                             f"set layout: {layout.name} in the recipe's model")
+                             "build the model from components of the data's layout (their `layout:` argument)")
         if vocab is not None and getattr(module, "vocab_size", vocab) < vocab:
             raise ValueError(f"{where}.vocab_size={module.vocab_size} is smaller than the corpus vocabulary "
                              f"({vocab} words): raise vocab_size in the recipe")
