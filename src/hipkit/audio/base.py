@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from pathlib import Path
 
 import numpy as np
 
@@ -26,6 +27,15 @@ class AudioEncoder(ABC):
     @abstractmethod
     def encode(self, wave: np.ndarray, n_frames: int) -> np.ndarray:
         """wave (S,) float32 at 16 kHz -> features (n_frames, D); frame t covers time t / fps."""
+
+    def frames(self, wave: np.ndarray, n_frames: int, source: Path | str) -> np.ndarray:
+        """``encode`` as float32 (n_frames, D), checked: a wrong shape or a non-finite value is a ValueError naming
+        ``source`` (the audio file)."""
+        features = np.asarray(self.encode(wave, n_frames), dtype=np.float32)
+        if features.shape != (n_frames, self.dim) or not np.isfinite(features).all():
+            raise ValueError(f"{source}: {type(self).__name__} gave features of shape {features.shape} (expected "
+                             f"({n_frames}, {self.dim}), all finite)")
+        return features
 
     def settings(self) -> dict:
         """Everything that changes ``encode``'s output (class name included)."""

@@ -182,10 +182,7 @@ def preprocess(file: BeatFile, audio_encoder: AudioEncoder) -> dict[str, np.ndar
     emotion = annotations.read_emotion_csv(file.paths["emotion"])
     semantic = annotations.read_semantic_txt(file.paths["semantic"])
     audio = audio[: seconds * AUDIO_RATE]
-    features = np.asarray(audio_encoder.encode(audio, n), dtype=np.float32)
-    if features.shape != (n, audio_encoder.dim) or not np.isfinite(features).all():
-        raise ValueError(f"{file.paths['audio']}: {type(audio_encoder).__name__} gave features of shape "
-                         f"{features.shape} (expected ({n}, {audio_encoder.dim}), all finite)")
+    features = audio_encoder.frames(audio, n, file.paths["audio"])
     return {
         "pose": pose[:n], "positions": positions[:n],
         "face": face.weights[::FACE_EVERY][:n], "face_names": np.array(face.names, dtype=str),

@@ -33,7 +33,7 @@ from hipkit.audio.base import AudioEncoder
 from hipkit.data import annotations
 from hipkit.data.beat2 import MOCAP_FPS, emotion_of, read_beat2_npz, read_split_csv, speaker_of, to_rot6d
 from hipkit.data.cache import PreprocessCache
-from hipkit.data.prepare import CachedTake, PreparedCorpus, finish
+from hipkit.data.prepare import CachedTake, PreparedCorpus, finish, first_per_key
 from hipkit.data.smplx_kinematics import SmplxSkeleton
 from hipkit.data.wav import load_wave
 from hipkit.data.windows import AUDIO_RATE, audio_length
@@ -74,10 +74,7 @@ def preprocess_beat2(file_id: str, paths: dict[str, Path], audio_encoder: AudioE
     if n < 1:
         raise ValueError(f"{paths['audio']}: shorter than one frame at {MOCAP_FPS} fps")
     audio = audio[: audio_length(n, MOCAP_FPS)]
-    features = np.asarray(audio_encoder.encode(audio, n), dtype=np.float32)
-    if features.shape != (n, audio_encoder.dim) or not np.isfinite(features).all():
-        raise ValueError(f"{paths['audio']}: {type(audio_encoder).__name__} gave features of shape "
-                         f"{features.shape} (expected ({n}, {audio_encoder.dim}), all finite)")
+    features = audio_encoder.frames(audio, n, paths["audio"])
     times = np.arange(n) / MOCAP_FPS
     words = annotations.read_textgrid_words(paths["words"])
     emotion = (annotations.frame_values(annotations.read_emotion_csv(paths["emotion"]), times, 0, np.int64)
@@ -121,12 +118,9 @@ def prepare_beat2(root: Path, cache_dir: Path, speakers: list[int], audio_encode
                                 "SMPLX_NEUTRAL_2020.npz, from smpl-x.is.tue.mpg.de)")
     splits = read_split_csv(root / "train_test_split.csv")
     cache = PreprocessCache(cache_dir, cache_settings(audio_encoder, smplx_model))
-    chosen, counts = [], {}
-    for file_id, kind in sorted(splits.items()):
-        key = (speaker_of(file_id), kind)
-        if kind in SERVED_SPLITS and key[0] in speakers and (max_files is None or counts.get(key, 0) < max_files):
-            counts[key] = counts.get(key, 0) + 1
-            chosen.append((file_id, kind))
+    served = [(file_id, kind) for file_id, kind in sorted(splits.items())
+              if kind in SERVED_SPLITS and speaker_of(file_id) in speakers]
+    chosen = first_per_key(served, lambda take: (speaker_of(take[0]), take[1]), max_files)
     takes, skipped = [], {}
     for file_id, kind in tqdm(chosen, desc="preprocess BEAT2", unit="take", disable=not progress):
         paths, missing = take_paths(root, file_id)

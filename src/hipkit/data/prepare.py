@@ -11,15 +11,17 @@ from __future__ import annotations
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable, Hashable, TypeVar
 
 from tqdm import tqdm
 
 from hipkit.audio.base import AudioEncoder
-from hipkit.data.beat import AUDIO_RATE, POSE_FPS, BeatFile, discover, preprocess
+from hipkit.data.beat import AUDIO_RATE, POSE_FPS, discover, preprocess
 from hipkit.data.cache import PreprocessCache
 from hipkit.data.synth import DEFAULT_MINUTES, MANIFEST, synthesize
 
 BEAT_4_ENGLISH = [2, 4, 6, 8]
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -52,17 +54,16 @@ def cache_settings(audio_encoder: AudioEncoder) -> dict:
             audio_encoder.settings()}
 
 
-def _first_per_split(files: list[BeatFile], max_files: int | None) -> list[BeatFile]:
-    """The first ``max_files`` takes of each (speaker, split), in the files' order (all when None)."""
+def first_per_key(items: list[T], key: Callable[[T], Hashable], max_files: int | None) -> list[T]:
+    """The first ``max_files`` items of each ``key`` (e.g. (speaker, split)), in the items' order (all when None)."""
     if max_files is None:
-        return files
-    seen: dict[tuple[int, str], int] = {}
+        return items
+    seen: dict[Hashable, int] = {}
     kept = []
-    for file in files:
-        key = (file.name.speaker, file.name.split)
-        seen[key] = seen.get(key, 0) + 1
-        if seen[key] <= max_files:
-            kept.append(file)
+    for item in items:
+        seen[key(item)] = seen.get(key(item), 0) + 1
+        if seen[key(item)] <= max_files:
+            kept.append(item)
     return kept
 
 
@@ -107,7 +108,8 @@ def prepare(root: Path = Path("data/embedded"), cache_dir: Path = Path("data/cac
     if skipped and not skip_bad:
         raise ValueError(f"{next(iter(skipped.values()))} (set skip_bad: true to skip and report bad files)")
     takes = []
-    for file in tqdm(_first_per_split(files, max_files), desc="preprocess BEAT", unit="take", disable=not progress):
+    chosen = first_per_key(files, lambda file: (file.name.speaker, file.name.split), max_files)
+    for file in tqdm(chosen, desc="preprocess BEAT", unit="take", disable=not progress):
         try:
             path, _ = cache.get_or_build(file.stem, file.paths, lambda: preprocess(file, audio_encoder))
         except (ValueError, OSError) as error:
