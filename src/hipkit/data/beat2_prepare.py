@@ -2,8 +2,9 @@
 
 Root (docs/FORMATS.md section 6): ``train_test_split.csv``, ``smplxflame_30/<id>.npz``, ``wave16k/<id>.wav``,
 ``textgrid/<id>.TextGrid``; optional ``emo/<id>.csv`` and ``sem/<id>.txt`` in BEAT v1's formats (without them: the
-take's emotion from BEAT's naming rule, ``hipkit.data.beat2.emotion_of``, and semantic 0 on every frame). A take listed in the CSV whose npz, wav or TextGrid is missing
-is a bad file (``skip_bad`` leaves it out and reports it; PantoMatrix #108 lists one such id).
+take's emotion from BEAT's naming rule, ``hipkit.data.beat2.emotion_of``, and semantic 0 on every frame). A take
+listed in the CSV whose npz, wav or TextGrid is missing is a bad file (``skip_bad`` leaves it out and reports it;
+PantoMatrix #108 lists one such id).
 
 Cached arrays per take (N = the frames that both the motion and the audio cover, at 30 fps):
 
@@ -23,7 +24,9 @@ key. Frame i has time i / 30 s.
 """
 from __future__ import annotations
 
+import functools
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 import torch
@@ -34,7 +37,7 @@ from hipkit.data import annotations
 from hipkit.data.beat2 import MOCAP_FPS, emotion_of, read_beat2_npz, read_split_csv, speaker_of, to_rot6d
 from hipkit.data.cache import PreprocessCache
 from hipkit.data.prepare import CachedTake, PreparedCorpus, finish, first_per_key
-from hipkit.data.smplx_kinematics import SmplxSkeleton
+from hipkit.data.smplx_kinematics import SmplxModel, SmplxSkeleton
 from hipkit.data.wav import load_wave
 from hipkit.data.windows import AUDIO_RATE, audio_length
 
@@ -56,16 +59,18 @@ def take_paths(root: Path, file_id: str) -> tuple[dict[str, Path], list[str]]:
     return paths, missing
 
 
-def _positions(poses: np.ndarray, betas: np.ndarray, smplx_model: Path | None) -> np.ndarray:
-    """(N, 165) axis-angle -> (N, 55, 3) float32 joint positions (metres, no global translation)."""
-    skeleton = SmplxSkeleton.from_model(smplx_model, betas) if smplx_model else SmplxSkeleton.stand_in()
+def _positions(poses: np.ndarray, betas: np.ndarray, smplx: Callable[[], SmplxModel] | None) -> np.ndarray:
+    """(N, 165) axis-angle -> (N, 55, 3) float32 joint positions (metres, no global translation); ``smplx`` gives
+    the SMPL-X model (None: the stand-in skeleton)."""
+    skeleton = smplx().skeleton(betas) if smplx else SmplxSkeleton.stand_in()
     with torch.no_grad():
         return skeleton.from_axis_angle(torch.from_numpy(poses.astype(np.float64))).numpy().astype(np.float32)
 
 
 def preprocess_beat2(file_id: str, paths: dict[str, Path], audio_encoder: AudioEncoder,
-                     smplx_model: Path | None) -> dict[str, np.ndarray]:
-    """One BEAT2 take -> the arrays of the module table; ValueError naming the file on any bad input."""
+                     smplx: Callable[[], SmplxModel] | None = None) -> dict[str, np.ndarray]:
+    """One BEAT2 take -> the arrays of the module table; ValueError naming the file on any bad input. ``smplx``
+    gives the SMPL-X model for the joint positions (None: the stand-in skeleton)."""
     motion = read_beat2_npz(paths["npz"])
     if round(motion.mocap_frame_rate) != MOCAP_FPS:
         raise ValueError(f"{paths['npz']}: mocap_frame_rate is {motion.mocap_frame_rate}, expected {MOCAP_FPS}")
@@ -84,7 +89,7 @@ def preprocess_beat2(file_id: str, paths: dict[str, Path], audio_encoder: AudioE
     poses = motion.poses[:n]
     return {
         "pose": np.concatenate([to_rot6d(poses), motion.trans[:n]], axis=1).astype(np.float32),
-        "positions": _positions(poses, motion.betas, smplx_model),
+        "positions": _positions(poses, motion.betas, smplx),
         "face": motion.expressions[:n], "face_names": np.array(EXPRESSIONS, dtype=str),
         "audio": audio, "audio_features": features,
         "transcript": np.array(words.labels.tolist(), dtype=str),
@@ -121,6 +126,8 @@ def prepare_beat2(root: Path, cache_dir: Path, speakers: list[int], audio_encode
     served = [(file_id, kind) for file_id, kind in sorted(splits.items())
               if kind in SERVED_SPLITS and speaker_of(file_id) in speakers]
     chosen = first_per_key(served, lambda take: (speaker_of(take[0]), take[1]), max_files)
+    # the model file is read by the first take that needs it, once
+    smplx = functools.cache(functools.partial(SmplxModel.load, smplx_model)) if smplx_model is not None else None
     takes, skipped = [], {}
     for file_id, kind in tqdm(chosen, desc="preprocess BEAT2", unit="take", disable=not progress):
         paths, missing = take_paths(root, file_id)
@@ -128,7 +135,7 @@ def prepare_beat2(root: Path, cache_dir: Path, speakers: list[int], audio_encode
             if missing:
                 raise ValueError(f"BEAT2 id {file_id} is in train_test_split.csv but {missing} missing")
             path, _ = cache.get_or_build(file_id, paths,
-                                         lambda: preprocess_beat2(file_id, paths, audio_encoder, smplx_model))
+                                         lambda: preprocess_beat2(file_id, paths, audio_encoder, smplx))
         except (ValueError, OSError) as error:
             if not skip_bad:
                 raise ValueError(f"{error} (set skip_bad: true to skip and report bad files)") from error

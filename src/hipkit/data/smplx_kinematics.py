@@ -7,7 +7,8 @@ translation (..., 3) -> joint positions (..., 55, 3). With rest joints J (55, 3)
 
 Where the rest joints come from:
 
-- ``SmplxSkeleton.from_model(path, betas)``: the user's SMPL-X model file (``SMPLX_NEUTRAL_2020.npz`` and the other
+- ``SmplxSkeleton.from_model(path, betas)`` (or ``SmplxModel.load(path).skeleton(betas)``, which reads the file
+  once for many shapes): the user's SMPL-X model file (``SMPLX_NEUTRAL_2020.npz`` and the other
   genders; licence-gated, never bundled or downloaded). ``J = J_regressor (v_template + shapedirs[:, :, :K] betas)``
   with K = min(len(betas), shape components), the shape components being 300 when ``shapedirs`` holds 400 (300
   shape + 100 expression, the 2020 files) and 10 otherwise, as the ``smplx`` package reads them. These are the
@@ -23,6 +24,7 @@ Where the rest joints come from:
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -90,31 +92,9 @@ class SmplxSkeleton:
     def from_model(cls, path: Path | str, betas: np.ndarray | None = None,
                    flat_hand_mean: bool = False) -> SmplxSkeleton:
         """Rest joints of a SMPL-X model ``.npz`` shaped by ``betas`` (B,) (e.g. a BEAT2 file's 300); unless
-        ``flat_hand_mean``, the model's mean hand pose is added to the finger poses (``hand_mean``)."""
-        path = Path(path)
-        with open_npz(path, "a SMPL-X model .npz") as npz:
-            missing = sorted({"v_template", "shapedirs", "J_regressor", "kintree_table"} - set(npz.files))
-            if missing:
-                raise ValueError(f"{path}: not a SMPL-X model file, missing {missing}")
-            template, shapedirs = npz["v_template"], npz["shapedirs"]
-            regressor, tree = npz["J_regressor"], npz["kintree_table"]
-            means = [npz[key] for key in ("hands_meanl", "hands_meanr") if key in npz.files]
-        vertices = len(template)
-        if template.shape != (vertices, 3) or shapedirs.shape[:2] != (vertices, 3) \
-                or regressor.shape != (NUM_SMPLX_JOINTS, vertices):
-            raise ValueError(f"{path}: expected v_template (V, 3), shapedirs (V, 3, C), J_regressor "
-                             f"({NUM_SMPLX_JOINTS}, V); got {template.shape}, {shapedirs.shape}, {regressor.shape}")
-        parents = np.asarray(tree[0][:NUM_SMPLX_JOINTS], dtype=np.int64)
-        parents[0] = -1  # the files store the root's parent as 2**32 - 1
-        if parents.tolist() != SMPLX_PARENTS:
-            raise ValueError(f"{path}: kintree_table is not SMPL-X's 55-joint tree")
-        shaped = template.astype(np.float64)
-        if betas is not None and len(betas):
-            components = _SHAPE_SPACE if shapedirs.shape[2] >= _SHAPE_SPACE + _EXPRESSION_SPACE else 10
-            k = min(len(betas), components, shapedirs.shape[2])
-            shaped = shaped + shapedirs[:, :, :k].astype(np.float64) @ np.asarray(betas[:k], dtype=np.float64)
-        hand_mean = None if flat_hand_mean or len(means) < 2 else np.concatenate([np.ravel(m) for m in means])
-        return cls(regressor.astype(np.float64) @ shaped, str(path), hand_mean)
+        ``flat_hand_mean``, the model's mean hand pose is added to the finger poses (``hand_mean``). To shape
+        several skeletons from one file, load it once: ``SmplxModel.load(path).skeleton(betas)``."""
+        return SmplxModel.load(path, flat_hand_mean).skeleton(betas)
 
     def positions(self, rotations: torch.Tensor, translation: torch.Tensor | None = None) -> torch.Tensor:
         """Local rotations (..., 55, 3, 3), translation (..., 3) or None -> joint positions (..., 55, 3)."""
@@ -143,3 +123,49 @@ class SmplxSkeleton:
             poses = torch.cat([poses[..., :-HAND_POSE_DIM], fingers], dim=-1)
         return self.positions(axis_angle_to_matrix(poses.reshape(*poses.shape[:-1], NUM_SMPLX_JOINTS, 3)),
                               translation)
+
+
+@dataclass(frozen=True, eq=False)
+class SmplxModel:
+    """What a SMPL-X model file says about its joints: ``template`` (V, 3), the shape blend shapes ``shapedirs``
+    (V, 3, K: 300 for the 2020 files, else 10), ``regressor`` (55, V) and the mean hand pose (90,) or None."""
+
+    path: str
+    template: np.ndarray
+    shapedirs: np.ndarray
+    regressor: np.ndarray
+    hand_mean: np.ndarray | None
+
+    @classmethod
+    def load(cls, path: Path | str, flat_hand_mean: bool = False) -> SmplxModel:
+        """Read and check a SMPL-X model ``.npz``; ``flat_hand_mean`` drops its mean hand pose."""
+        path = Path(path)
+        with open_npz(path, "a SMPL-X model .npz") as npz:
+            missing = sorted({"v_template", "shapedirs", "J_regressor", "kintree_table"} - set(npz.files))
+            if missing:
+                raise ValueError(f"{path}: not a SMPL-X model file, missing {missing}")
+            template, shapedirs = npz["v_template"], npz["shapedirs"]
+            regressor, tree = npz["J_regressor"], npz["kintree_table"]
+            means = [npz[key] for key in ("hands_meanl", "hands_meanr") if key in npz.files]
+        vertices = len(template)
+        if template.shape != (vertices, 3) or shapedirs.shape[:2] != (vertices, 3) \
+                or regressor.shape != (NUM_SMPLX_JOINTS, vertices):
+            raise ValueError(f"{path}: expected v_template (V, 3), shapedirs (V, 3, C), J_regressor "
+                             f"({NUM_SMPLX_JOINTS}, V); got {template.shape}, {shapedirs.shape}, {regressor.shape}")
+        parents = np.asarray(tree[0][:NUM_SMPLX_JOINTS], dtype=np.int64)
+        parents[0] = -1  # the files store the root's parent as 2**32 - 1
+        if parents.tolist() != SMPLX_PARENTS:
+            raise ValueError(f"{path}: kintree_table is not SMPL-X's 55-joint tree")
+        components = _SHAPE_SPACE if shapedirs.shape[2] >= _SHAPE_SPACE + _EXPRESSION_SPACE else 10
+        hand_mean = None if flat_hand_mean or len(means) < 2 else np.concatenate([np.ravel(m) for m in means])
+        return cls(str(path), template.astype(np.float64), shapedirs[:, :, :components].astype(np.float64),
+                   regressor.astype(np.float64), hand_mean)
+
+    def skeleton(self, betas: np.ndarray | None = None) -> SmplxSkeleton:
+        """The skeleton of shape ``betas`` (B,): the first min(B, shape components) are used."""
+        shaped = self.template
+        if betas is not None and len(betas):
+            k = min(len(betas), self.shapedirs.shape[2])
+            shaped = shaped + self.shapedirs[:, :, :k] @ np.asarray(betas[:k], dtype=np.float64)
+        return SmplxSkeleton(self.regressor @ shaped, self.path, self.hand_mean)
+
