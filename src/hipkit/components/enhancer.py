@@ -79,15 +79,16 @@ class PeriodicEnhancer(Component):
         super().__init__()
         if mixtures not in ("whole", "body_hands"):
             raise ValueError(f"mixtures must be 'whole' or 'body_hands', got {mixtures!r}")
-        if out_dim is not None and out_dim != pose_layout(layout).dim:  # run configs before layouts hold out_dim
+        self.layout = pose_layout(layout)
+        if out_dim is not None and out_dim != self.layout.dim:  # run configs before layouts hold out_dim
             raise ValueError(f"out_dim={out_dim} must be the width of the pose layout {layout!r} "
-                             f"({pose_layout(layout).dim}); the layout sets it, leave out_dim out")
+                             f"({self.layout.dim}); the layout sets it, leave out_dim out")
         gate_dims = {"symbols": 4 * channels, "symbols_circular": 5 * channels, "phase": channels,
                      "manifold": 2 * channels}
         if gate_input not in gate_dims:
             raise ValueError(f"gate_input must be one of {sorted(gate_dims)}, got {gate_input!r}")
         self.in_dim, self.channels, self.gate_input, self.bidirectional = in_dim, channels, gate_input, bidirectional
-        self.detach_features, self.layout = detach_features, pose_layout(layout)
+        self.detach_features = detach_features
         self.periodic_decoder = nn.LSTM(in_dim, lstm_hidden, batch_first=True, bidirectional=bidirectional)
         self.parameter_head = nn.Linear(lstm_hidden, 4 * channels)
         self.mixtures = mixtures

@@ -143,6 +143,14 @@ BEAT2 = PoseLayout(
 LAYOUTS: dict[str, PoseLayout] = {layout.name: layout for layout in (BEAT, BEAT2)}
 
 
+def check_same_layout(parts: dict, expected: PoseLayout, owner: str) -> None:
+    """Refuse, by name, the first of ``parts`` ({name: component or None}) whose ``layout`` is not ``expected``;
+    ``owner`` says whose layout that is (e.g. "body.layout='beat2'")."""
+    for name, part in parts.items():
+        if part is not None and part.layout is not expected:
+            raise ValueError(f"{name}.layout={part.layout.name!r} must equal {owner}")
+
+
 def pose_layout(name: str) -> PoseLayout:
     """The layout registered as ``name`` (``beat`` or ``beat2``); an unknown name lists the known ones."""
     if name not in LAYOUTS:

@@ -40,6 +40,7 @@ from hipkit.components.fgd_autoencoder import FGDAutoencoder
 from hipkit.components.periodicity import PeriodicityDisentanglement
 from hipkit.components.text_tcn import TextEncoderTCN
 from hipkit.components.waveform_encoder import WaveformEncoder
+from hipkit.data.layout import check_same_layout
 from hipkit.systems.baseline import Batch, BaselineSystem, seed_poses, sum_directions
 
 
@@ -100,9 +101,7 @@ class CaMN(BaselineSystem):
         if enhancer is not None and (enhancer.in_dim != self.feature_dim or enhancer.channels != pd.channels):
             raise ValueError(f"enhancer.in_dim={enhancer.in_dim} must be CaMN's feature width {self.feature_dim} "
                              f"and enhancer.channels={enhancer.channels} must equal pd.channels={pd.channels}")
-        for name, part in (("pd", pd), ("enhancer", enhancer)):
-            if part is not None and part.layout is not self.layout:
-                raise ValueError(f"{name}.layout={part.layout.name!r} must equal CaMN's layout {self.layout.name!r}")
+        check_same_layout({"pd": pd, "enhancer": enhancer}, self.layout, f"CaMN's layout {self.layout.name!r}")
         if pd_targets not in ("clip", "sliding"):
             raise ValueError(f"pd_targets must be 'clip' or 'sliding', got {pd_targets!r}")
         self.pre_frames, self.reconstruction_weight = pre_frames, reconstruction_weight

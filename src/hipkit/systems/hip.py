@@ -36,6 +36,7 @@ from hipkit.components.face import FaceGenerator
 from hipkit.components.fgd_autoencoder import FGDAutoencoder
 from hipkit.components.fusion import FusionNet
 from hipkit.components.periodicity import PeriodicityDisentanglement
+from hipkit.data.layout import check_same_layout
 from hipkit.systems.base import System
 from hipkit.systems.pose_loss import PoseLoss, pose_error
 
@@ -77,9 +78,8 @@ class HIP(System):
         for name, part in (("body", body), ("hands", hands), ("enhancer", enhancer)):
             if part is not None and part.in_dim != fusion.out_dim:
                 raise ValueError(f"{name}.in_dim={part.in_dim} must equal fusion.out_dim={fusion.out_dim}")
-        for name, part in (("hands", hands), ("pd", pd), ("enhancer", enhancer)):
-            if part is not None and part.layout is not body.layout:
-                raise ValueError(f"{name}.layout={part.layout.name!r} must equal body.layout={body.layout.name!r}")
+        check_same_layout({"hands": hands, "pd": pd, "enhancer": enhancer}, body.layout,
+                          f"body.layout={body.layout.name!r}")
         self.layout, self.pose_loss = body.layout, pose_loss
         if pose_loss not in ("l1", "geodesic") or (pose_loss == "geodesic" and self.layout.rotation != "rot6d"):
             raise ValueError(f"pose_loss must be 'l1' or 'geodesic' (the latter on a 6D layout), got {pose_loss!r} "
