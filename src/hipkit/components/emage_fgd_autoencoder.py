@@ -26,6 +26,7 @@ from torch import nn
 from hipkit.components.base import Component
 from hipkit.components.skeleton_conv import SkeletonResidual, skeleton_edges
 from hipkit.data.layout import BEAT2
+from hipkit.data.normalization import NormStats
 from hipkit.data.rotations import geodesic_distance, rot6d_to_matrix
 from hipkit.data.smplx_layout import NUM_SMPLX_JOINTS, ROT6D_DIM, SMPLX_PARENTS
 
@@ -89,8 +90,7 @@ class EmageFGDAutoencoder(Component):
         self.encoder, self.decoder = LocalEncoder(), MotionDecoder()
         self.fc_mu, self.fc_logvar = nn.Linear(LATENT, LATENT), nn.Linear(LATENT, LATENT)
         self.official_weights = official_weights  # e.g. EMAGE's AESKConv_240_100.bin: then it is not trained
-        self.pose_mean: torch.Tensor | None = None
-        self.pose_std: torch.Tensor | None = None
+        self.stats: NormStats | None = None  # the data's, to de-normalise its poses (set in setup)
         if official_weights is not None:
             self.load_official(official_weights)
 
@@ -119,12 +119,12 @@ class EmageFGDAutoencoder(Component):
         if datamodule is not None and getattr(datamodule, "layout", None) is not BEAT2:
             raise ValueError(f"EmageFGDAutoencoder trains on BEAT2-layout data, not {type(datamodule).__name__}")
         if datamodule is not None:
-            self.pose_mean, self.pose_std = datamodule.stats.pose_mean, datamodule.stats.pose_std
+            self.stats = datamodule.stats
 
     def _rot6d(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
         pose = batch["pose"]
-        if self.pose_mean is not None:
-            pose = pose * self.pose_std.to(pose) + self.pose_mean.to(pose)
+        if self.stats is not None:
+            pose = self.stats.denormalize_pose(pose)
         return pose[..., :ROT6D_DIM]
 
     def training_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> torch.Tensor:

@@ -81,7 +81,7 @@ class NormStats:
     mode: str
 
     def normalize_pose(self, pose: torch.Tensor) -> torch.Tensor:
-        """(..., 141) degrees -> (x - mean) / std."""
+        """(..., D) raw pose (BEAT: 141 degrees) -> (x - mean) / std."""
         return (pose - self.pose_mean.to(pose)) / self.pose_std.to(pose)
 
     def denormalize_pose(self, pose: torch.Tensor) -> torch.Tensor:
