@@ -11,7 +11,8 @@ Official sizes (``VQVAE1D`` defaults are small enough for a CPU):
   beta 0.25, decay 0.99, epsilon 1e-5, Adam lr 1e-4, loss L1 + commitment + L1 of the first differences.
 - EMAGE (Liu et al. 2024, PantoMatrix/PantoMatrix ``scripts/EMAGE_2024``, ``cnn_vqvae_*_30.yaml``): one VQ-VAE per
   part (upper, hands, lower, face), ``codes=256, code_dim=256, hidden=256, downsample=1`` (``VQVAEConvZero`` keeps
-  the frame rate), lr 3e-4.
+  the frame rate), lr 3e-4. Its face VQ encodes the jaw joint and the 100 FLAME expressions: ``group="jaw"`` with
+  ``face_dim=100`` appends ``batch["face"]`` to the group's channels (``inputs``).
 
 Choices and fidelity notes:
 
@@ -146,7 +147,7 @@ class VQVAE1D(Component):
     def __init__(self, layout: str = "beat", group: str | list[str] | None = None, hidden: int = 128,
                  code_dim: int = 32, codes: int = 256, downsample: int = 4, residual_layers: int = 2,
                  beta: float = 0.25, decay: float = 0.99, restart_threshold: float = 1.0,
-                 velocity_weight: float = 1.0, lr: float = 1e-4) -> None:
+                 velocity_weight: float = 1.0, lr: float = 1e-4, face_dim: int = 0) -> None:
         super().__init__()
         self.save_hyperparameters()
         self.layout = pose_layout(layout)
@@ -161,7 +162,11 @@ class VQVAE1D(Component):
         columns = np.sort(np.concatenate([self.layout.groups[n] for n in names])) if names else np.arange(
             self.layout.dim)
         self.register_buffer("columns", torch.from_numpy(columns), persistent=False)
-        self.dim, self.downsample, self.velocity_weight, self.lr = len(columns), downsample, velocity_weight, lr
+        if face_dim < 0:
+            raise ValueError(f"VQVAE1D: face_dim must be >= 0 (face channels after the group's), got {face_dim}")
+        self.face_dim = face_dim
+        self.dim, self.downsample = len(columns) + face_dim, downsample
+        self.velocity_weight, self.lr = velocity_weight, lr
         widths = [hidden // 2 ** (halvings - i) for i in range(halvings + 1)]  # hidden / f ... hidden
         encoder: list[nn.Module] = [nn.Conv1d(self.dim, widths[0], 3, padding=1)]
         for a, b in zip(widths[:-1], widths[1:]):
@@ -181,6 +186,18 @@ class VQVAE1D(Component):
             raise ValueError(f"VQVAE1D: batch['pose'] must be (B, T, {self.layout.dim}) for layout "
                              f"{self.layout.name!r}, got {tuple(pose.shape)}")
         return pose[..., self.columns]
+
+    def inputs(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+        """A batch -> the encoded channels (B, T, D): the group's channels of batch["pose"], then with ``face_dim``
+        the face channels batch["face"] (B, T, face_dim)."""
+        channels = self.group_channels(batch["pose"])
+        if not self.face_dim:
+            return channels
+        face = batch["face"]
+        if face.shape != (*channels.shape[:2], self.face_dim):
+            raise ValueError(f"VQVAE1D: batch['face'] must be (B, T, face_dim={self.face_dim}) with the pose's B, T = "
+                             f"{tuple(channels.shape[:2])}, got {tuple(face.shape)}")
+        return torch.cat([channels, face], dim=-1)
 
     def _latent(self, pose: torch.Tensor) -> torch.Tensor:
         """Pose (B, T, D) -> z_e (B, T / f, C)."""
@@ -217,7 +234,7 @@ class VQVAE1D(Component):
         return terms["rec"] + self.velocity_weight * terms["velocity"] + terms["commit"], terms
 
     def _step(self, batch: dict[str, torch.Tensor], stage: str) -> torch.Tensor:
-        pose = self.group_channels(batch["pose"])
+        pose = self.inputs(batch)
         loss, terms = self.loss(pose)
         names = {"rec": "vq_rec", "velocity": "vq_velocity", "commit": "vq_commit", "perplexity": "perplexity"}
         self.log_dict({f"{stage}/{names[k]}": v for k, v in terms.items()} | {f"{stage}/loss": loss},
