@@ -7,7 +7,8 @@
 # parameters on BEAT's 141 + 51 at audio_dim 64, the release's ~155 M holding its HuBERT branch): audio layer width
 # 128 (mel-128), audio condition 256, each transformer 8 layers, d_model 512, 8 heads, ff 1024; speaker one-hot 30;
 # loss 1000 x MSE(eps) + MSE(velocity of x0) + 100 x Huber(x0); Adam lr 2e-4, gradient norm 0.5, 1000 epochs,
-# 34-frame windows at 15 fps; DDIM 25 steps, overlap 4, no guidance.
+# 34-frame windows at 15 fps; DDIM 25 steps, overlap 4 (outpainted windows from DDIM step 15 of 25 with RePaint
+# jumps 3 x 5 and the overlap blended, the release's defaults that its BEAT test keeps), no guidance.
 # CPU size here: audio width 32, audio condition 64, 2 layers, d_model 64, 4 heads, ff 128 (~1.0 M parameters);
 # the diffusion schedule is the official one (1000 training steps, 25 DDIM steps); 40 epochs, the gesture-stage
 # budget every row of the tables trains under (hip_full.yaml's), at the data's batch 64 and 34-frame windows.

@@ -4,7 +4,7 @@ import pytest
 import torch
 from torch import nn
 
-from hipkit.components.diffusion import GaussianDiffusion, ddim_timesteps, window_bounds
+from hipkit.components.diffusion import GaussianDiffusion, ddim_timesteps, repaint_path, window_bounds
 
 
 def abar(diffusion, t, x):
@@ -217,6 +217,9 @@ def test_outpainting_recovers_a_known_long_sequence():
     torch.testing.assert_close(out, sequence, atol=1e-5, rtol=0)
 
 
+NO_REPAINT = dict(jump_n_sample=1, start=1.0, blend=False)
+
+
 def test_each_window_starts_with_the_previous_windows_last_frames():
     d = GaussianDiffusion()
     bounds = window_bounds(50, 16, 4)
@@ -224,11 +227,111 @@ def test_each_window_starts_with_the_previous_windows_last_frames():
     def window_index(start, stop):  # the oracle's target for window k is the constant k
         return torch.full((2, stop - start, 3), float(bounds.index((start, stop))))
 
-    out = d.outpaint(eps_oracle(d, None), (2, 50, 3), window_index, window=16, overlap=4, generator=seeded(9))
+    out = d.outpaint(eps_oracle(d, None), (2, 50, 3), window_index, window=16, overlap=4, generator=seeded(9),
+                     **NO_REPAINT)
     expected = torch.empty(2, 50, 3)
     for k, (start, stop) in enumerate(bounds):
         expected[:, start + (4 if k else 0):stop] = float(k)
     torch.testing.assert_close(out, expected, atol=1e-5, rtol=0)
+
+
+def test_repaint_path_jumps_as_diffsheg_schedules_them():
+    # 10 DDIM steps, start 0.6: from level 6; jumps at the levels j + 1, j in range(0, 6 - 2, 2), once each
+    assert repaint_path(10, 2, 2, 0.6) == [6, 5, 4, 3, 4, 5, 4, 3, 2, 1, 2, 3, 2, 1, 0]
+    assert repaint_path(10) == repaint_path(10, 3, 1) == list(range(10, -1, -1))
+    beat = repaint_path(25, 3, 5, 0.6)  # DiffSHEG's BEAT test: 15 levels down, 4 levels x 4 resamplings x 3 up/down
+    assert beat[:8] == [15, 14, 13, 12, 11, 10, 11, 12] and len(beat) == 1 + 15 + 4 * 4 * 6 and beat[-1] == 0
+    with pytest.raises(ValueError, match="start"):
+        repaint_path(1, start=0.6)
+
+
+def spy_timesteps(diffusion, **kwargs):
+    """The timesteps a stub denoiser reads in each window of a 12-frame outpainting (windows [0, 8), [4, 12))."""
+    calls = []
+
+    def stub(x, t, cond):
+        calls.append((cond, int(t[0])))
+        return torch.zeros_like(x)
+
+    diffusion.outpaint(stub, (1, 12, 2), lambda a, b: a, window=8, overlap=4, steps=10, generator=seeded(20), **kwargs)
+    return [[t for c, t in calls if c == start] for start in (0, 4)]
+
+
+def test_outpainting_windows_after_the_first_walk_the_jump_schedule():
+    d = GaussianDiffusion()
+    first, second = spy_timesteps(d, jump_length=2, jump_n_sample=2, start=0.6)
+    assert first == [900, 800, 700, 600, 500, 400, 300, 200, 100, 0]  # the first window: plain DDIM
+    # levels 6 5 4 3 (up 4 5) 5 4 3 2 1 (up 2 3) 3 2 1 0; the model reads each step's upper level, level i = 100 (i - 1)
+    assert second == [500, 400, 300, 400, 300, 200, 100, 200, 100, 0]
+    assert spy_timesteps(d, **NO_REPAINT) == [first, first]
+
+
+def test_a_jump_up_is_the_forward_step_into_the_lower_level():
+    d = GaussianDiffusion(steps=100)
+    levels = [-1, *reversed(ddim_timesteps(100, 4))]  # -1, 0, 25, 50, 75
+
+    def model(x, t, cond):
+        return 0.5 * x
+
+    sample = d.ddim_sample(model, (3, 4, 2), None, steps=4, generator=seeded(21), path=[2, 1, 2, 1, 0])
+    g = seeded(21)
+    x = torch.randn(3, 4, 2, generator=g)
+
+    def ddim(x, t, t_prev):  # eta 0
+        a, a_prev = d.alphas_cumprod[t].item(), d.alphas_cumprod[t_prev].item() if t_prev >= 0 else 1.0
+        eps = 0.5 * x
+        return math.sqrt(a_prev) * (x - math.sqrt(1 - a) * eps) / math.sqrt(a) + math.sqrt(1 - a_prev) * eps
+
+    x = ddim(x, levels[2], levels[1])
+    beta = 1 - d.alphas_cumprod[0].item()  # DiffSHEG's undo at level 1 (t = 0): the beta of data -> t = 0
+    x = math.sqrt(1 - beta) * x + math.sqrt(beta) * torch.randn(3, 4, 2, generator=g)
+    x = ddim(ddim(x, levels[2], levels[1]), levels[1], levels[0])
+    torch.testing.assert_close(sample, x, atol=1e-6, rtol=0)
+    with pytest.raises(ValueError, match="path"):
+        d.ddim_sample(model, (3, 4, 2), None, steps=4, path=[4, 2, 0])
+
+
+def test_the_overlap_is_blended_linearly_at_the_low_noise_steps():
+    d = GaussianDiffusion()
+    inputs = []
+
+    def oracle(x, t, cond):  # window [0, 8) is the constant 1, window [4, 12) the constant 3
+        if cond == 4:
+            inputs.append((int(t[0]), x[:, :4].clone()))
+        return eps_oracle(d, None)(x, t, torch.full_like(x, 1.0 + cond / 2))
+
+    out = d.outpaint(oracle, (4000, 12, 1), lambda a, b: a, window=8, overlap=4, steps=10, generator=seeded(22),
+                     jump_n_sample=1, start=1.0)
+    w = torch.tensor([0, 1 / 3, 2 / 3, 1]).view(1, 4, 1)
+    torch.testing.assert_close(out[:, 4:8], (1 - w) * 1 + w * 3 + torch.zeros(4000, 4, 1), atol=1e-5, rtol=0)
+    steps = dict(inputs)
+    for t, noise in ((100, 0.324), (0, 0.01)):  # sqrt(1 - abar_t): only t' = 0 and the data are below 0.2
+        assert math.sqrt(1 - d.alphas_cumprod[t].item()) == pytest.approx(noise, abs=0.005)
+    # after 100 -> 0, blended: (1 - w) q_sample(1, 0) + w x_0, where the oracle's DDIM step reads the overlap at
+    # the mean root_a(100) * 1 as eps = (root_a(100) (1 - 3)) / root_1ma(100) on average
+    a0, a100 = d.alphas_cumprod[0].item(), d.alphas_cumprod[100].item()
+    generated = math.sqrt(a0) * 3 + math.sqrt(1 - a0) * math.sqrt(a100) * (1 - 3) / math.sqrt(1 - a100)
+    torch.testing.assert_close(steps[0].mean(0), (1 - w[0]) * math.sqrt(a0) + w[0] * generated, atol=0.005, rtol=0)
+    root_a = d.alphas_cumprod[100].sqrt().item()  # after 200 -> 100: replaced only
+    torch.testing.assert_close(steps[100].mean(0), torch.full((4, 1), root_a * 1.0), atol=0.03, rtol=0)
+    plain = d.outpaint(oracle, (4000, 12, 1), lambda a, b: a, window=8, overlap=4, steps=10, generator=seeded(22),
+                       **NO_REPAINT)
+    torch.testing.assert_close(plain[:, 4:8], torch.ones(4000, 4, 1), atol=1e-5, rtol=0)
+
+
+def test_repaint_off_is_replacement_over_every_ddim_step():
+    d = GaussianDiffusion()
+    model = FrameMLP(3, d.steps)
+    with torch.no_grad():
+        out = d.outpaint(model, (2, 20, 3), lambda a, b: None, window=12, overlap=4, steps=5, generator=seeded(23),
+                         **NO_REPAINT)
+        g, expected = seeded(23), torch.empty(2, 20, 3)
+        expected[:, :12] = d.ddim_sample(model, (2, 12, 3), None, steps=5, generator=g)
+        known = torch.zeros(2, 12, 3)
+        known[:, :4] = expected[:, 8:12]
+        mask = (torch.arange(12) < 4).view(1, 12, 1)
+        expected[:, 8:20] = d.ddim_sample(model, (2, 12, 3), None, steps=5, generator=g, known=known, mask=mask)
+    assert torch.equal(out, expected)
 
 
 def test_training_loss_is_zero_for_oracles_and_seeded():

@@ -76,12 +76,13 @@ def test_sampling_is_seeded_from_the_global_rng():
 
 def test_long_sequences_are_outpainted_with_the_overlap_known():
     model, batch = trained(), layout_batch("beat", t=23)  # windows [0, 10), [7, 17), [14, 23)
+    assert model.repaint == dict(jump_length=3, jump_n_sample=5, start=0.6, blend=True)  # the release's BEAT test
     calls = []
     ddim = model.diffusion.ddim_sample
 
     def spy(*args, **kwargs):
-        calls.append((args[1], kwargs.get("known")))
-        return ddim(*args, **kwargs)
+        calls.append((args[1], kwargs, ddim(*args, **kwargs)))
+        return calls[-1][2]
 
     model.diffusion.ddim_sample = spy
     try:
@@ -89,9 +90,13 @@ def test_long_sequences_are_outpainted_with_the_overlap_known():
     finally:
         del model.diffusion.ddim_sample
     assert out["pose"].shape == (2, 23, 141) and out["face"].shape == (2, 23, F)
-    assert [shape[1] for shape, _ in calls] == [10, 10, 9] and calls[0][1] is None
+    assert [shape[1] for shape, _, _ in calls] == [10, 10, 9] and calls[0][1]["known"] is None
+    known, path, blend = (calls[1][1][k] for k in ("known", "path", "blend"))
+    torch.testing.assert_close(known[:, :3], calls[0][2][:, 7:10])  # window 2 started from window 1's last 3
+    assert path[0] == 3 and len(path) == 4  # int(0.6 x 5) = 3 levels down; no jumps in range(0, 3 - 3, 3)
+    torch.testing.assert_close(blend[0, :3, 0], torch.tensor([0.0, 0.5, 1.0]))
     joint = torch.cat([out["pose"], out["face"]], dim=-1)
-    torch.testing.assert_close(calls[1][1][:, :3], joint[:, 7:10])  # window 2 started from window 1's last 3
+    torch.testing.assert_close(joint[:, 7], known[:, 0])  # blend weight 0: the known frame itself
     assert torch.isfinite(joint).all()
 
 

@@ -24,14 +24,17 @@ of the frame differences of the predicted x0 (x ``velocity_weight`` 1) + Huber (
 
 Sampling (validation, test, predict): DDIM eta 0 with ``ddim_steps`` (the release's ``ddim25``) over clips of at most
 ``window`` frames (the release's n_poses 34); longer clips (whole test files) by ``GaussianDiffusion.outpaint``
-with ``window`` 34 and ``overlap`` 4 (``--overlap_len 4`` of the BEAT test script); no guidance (cond_scale 1, no
-classifier-free training on BEAT). Noise from torch's global RNG (``stochastic = True``).
+with ``window`` 34 and ``overlap`` 4 (``--overlap_len 4`` of the BEAT test script): each window after the first
+starts from noise at DDIM step 15 of 25 and resamples with RePaint jumps (``jump_length`` 3, ``jump_n_sample`` 5,
+``outpaint_start`` 0.6: the release's ``--jump_length``, ``--jump_n_sample`` defaults, which the BEAT test script
+keeps, and its ``get_schedule_jump_cjm_ddim``), and blends the overlap linearly where sqrt(1 - abar) < 0.2
+(``blend``, its ``--addBlend`` True); see ``diffusion.py``. No guidance (cond_scale 1, no classifier-free training
+on BEAT). Noise from torch's global RNG (``stochastic = True``).
 
 Fidelity choices (not the release):
 - Audio: the DataModule's ``audio_features`` through a Linear, not mel-128 + HuBERT-large conv-encoded to 128
   (the release concatenates the encoded HuBERT to each layer's condition; configure a HuBERT audio encoder in the
   data to get its content, without the separate branch).
-- Outpainting without the release's RePaint resampling jumps and the blend of the overlap (see ``diffusion.py``).
 - Positions: sinusoidal, computed for any length (the release's ``pe_sinu`` table holds 1200 frames).
 - Speakers: the data's speaker ids, one-hot over ``speakers`` (30 on BEAT, as the release).
 Guessed: none of the above (read from the release). hipkit's own: the CPU size of ``recipes/diffsheg.yaml``.
@@ -46,7 +49,7 @@ from lightning.pytorch.cli import OptimizerCallable
 from torch import nn
 from torch.nn import functional as F
 
-from hipkit.components.diffusion import GaussianDiffusion
+from hipkit.components.diffusion import GaussianDiffusion, repaint_path
 from hipkit.components.face import audio_features
 from hipkit.systems.base import FGDEncoder
 from hipkit.systems.baseline import Batch, BaselineSystem
@@ -151,6 +154,8 @@ class DiffSHEG(BaselineSystem):
         speakers: speaker one-hot width (batch["speaker"] ids must be below it; 30 on BEAT).
         diffusion_steps, ddim_steps: training noise levels (1000) and DDIM steps at evaluation (25).
         window, overlap: the outpainting window (the training window, 34) and its known overlap (4).
+        jump_length, jump_n_sample, outpaint_start, blend: the outpainted windows' resampling and blend (3, 5, 0.6,
+            True; 1, 1.0, False for replacement at every DDIM step; see ``GaussianDiffusion.outpaint``).
         eps_weight, velocity_weight, x0_weight: the release's loss weights (1000, 1, 100).
     """
 
@@ -171,6 +176,10 @@ class DiffSHEG(BaselineSystem):
         ddim_steps: int = 25,
         window: int = 34,
         overlap: int = 4,
+        jump_length: int = 3,
+        jump_n_sample: int = 5,
+        outpaint_start: float = 0.6,
+        blend: bool = True,
         eps_weight: float = 1000.0,
         velocity_weight: float = 1.0,
         x0_weight: float = 100.0,
@@ -190,6 +199,8 @@ class DiffSHEG(BaselineSystem):
             raise ValueError(f"DiffSHEG: ddim_steps must be in [1, {diffusion_steps}], got {ddim_steps}")
         self.audio_dim, self.face_dim, self.speakers = audio_dim, face_dim, speakers
         self.ddim_steps, self.window, self.overlap = ddim_steps, window, overlap
+        self.repaint = dict(jump_length=jump_length, jump_n_sample=jump_n_sample, start=outpaint_start, blend=blend)
+        repaint_path(ddim_steps, jump_length, jump_n_sample, outpaint_start)  # its ValueError at construction
         self.weights = dict(eps=eps_weight, velocity=velocity_weight, x0=x0_weight)
         self.audio_in = nn.Linear(audio_dim, audio_width)
         self.audio_time = nn.Sequential(nn.Linear(d_model, 4 * d_model), nn.SiLU(),
@@ -220,8 +231,8 @@ class DiffSHEG(BaselineSystem):
             return self.diffusion.ddim_sample(self.denoise, shape, (audio, speaker), self.ddim_steps,
                                               device=audio.device, dtype=audio.dtype)
         return self.diffusion.outpaint(self.denoise, shape, lambda start, stop: (audio[:, start:stop], speaker),
-                                       self.window, self.overlap, self.ddim_steps, device=audio.device,
-                                       dtype=audio.dtype)
+                                       self.window, self.overlap, self.ddim_steps, **self.repaint,
+                                       device=audio.device, dtype=audio.dtype)
 
     def forward(self, batch: Batch) -> dict:
         """-> the loss terms ``eps``, ``velocity``, ``x0`` where the batch has pose and face; outside training a
