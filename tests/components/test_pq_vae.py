@@ -14,7 +14,8 @@ def hand_quantizer():
 def test_each_slice_takes_the_nearest_code_of_its_own_codebook():
     pq = hand_quantizer()
     z = torch.tensor([[[0.9, 0.8, 0.1, 1.9], [0.1, 0.2, 1.5, 0.4]]])  # (1, 2, 4)
-    # slice 0 = channels 0-1: [0.9, 0.8] -> [1, 1], [0.1, 0.2] -> [0, 0]; slice 1: [0.1, 1.9] -> [0, 2], [1.5, 0.4] -> [2, 0]
+    # slice 0 = channels 0-1: [0.9, 0.8] -> [1, 1], [0.1, 0.2] -> [0, 0]
+    # slice 1 = channels 2-3: [0.1, 1.9] -> [0, 2], [1.5, 0.4] -> [2, 0]
     assert pq.nearest(z).tolist() == [[[1, 1], [0, 0]]]
     quantised, indices, stats = pq(z)
     e = torch.tensor([[[1.0, 1.0, 0.0, 2.0], [0.0, 0.0, 2.0, 0.0]]])

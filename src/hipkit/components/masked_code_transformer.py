@@ -17,8 +17,10 @@ none. Release: T = 8 (``maskgit_T``), choice temperature 4.5, temperature 1.
 
 Fidelity notes (the release's training differs): its mask is one ratio per batch, floor((1 - e) N) tokens *kept*
 with e = min(max(epoch / 99, 0.5), 1) (a linear, epoch-driven curriculum), and its cross-entropy covers every
-token; hipkit follows the paper's MaskGIT schedule and loss. The release conditions layers on the speaker through
-stylisation blocks (``DeepSupervisionLayer``); here the speaker embedding is added to the tokens (guess).
+token; hipkit trains as MaskGIT does (per-clip cosine ratio, loss on the masked tokens), the "MaskGIT-inspired"
+predictor of the paper, whose training schedule was not read (guess). The release conditions layers on the speaker
+through stylisation blocks (``DeepSupervisionLayer``); here the speaker embedding is added to the tokens (guess).
+The paper's "2D positional encoding" of the PQ codes is the sum of the time and group positions, as the release.
 Guessed: the feed-forward width 4 x width and dropout 0.1 (PyTorch's decoder-layer defaults at width 512).
 """
 from __future__ import annotations

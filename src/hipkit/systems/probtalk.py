@@ -39,7 +39,7 @@ Fidelity choices (not the release):
   the refiner's and predictor's speaker stylisation blocks are replaced by an added speaker embedding.
 - Windows and overlaps are whole codes (multiples of f): official size ``window`` 176 (the release's VQ
   ``generate_length``), ``overlap`` 32 (for its 30; its later slices lose the overlap, an indexing slip).
-- The cosine MaskGIT schedule and masked-token loss of the paper, see ``masked_code_transformer.py``.
+- MaskGIT's cosine schedule and masked-token loss, not the release's epoch curriculum (``masked_code_transformer.py``).
 Guessed: the refiner's feed-forward width 4 x width and dropout 0.1; ``context_probability`` 0.5 as a probability
 (the release's fixed half batch); the refiner's loss averages all non-context channels (the release averages the
 face/body/hand/expression parts' L1).
