@@ -1,6 +1,7 @@
 """EMAGE's global-motion model: the root translation from the lower body's rotations (Liu et al., CVPR 2024;
 PantoMatrix/PantoMatrix ``scripts/EMAGE_2024``: ``configs/cnn_vqvae_lower_30.yaml`` -> ``VAEConvZero``,
-``vae_layer: 4``, ``vae_length: 256``, lr 3e-4; trained by ``aelower_trainer.py``; used at test by ``emage_trainer.py``).
+``vae_layer: 4``, ``vae_length: 256``, lr 3e-4; trained by ``aelower_trainer.py``; used at test by
+``emage_trainer.py``).
 
 legs (B, T, L) (the layout's ``lower`` group, BEAT2: 9 joints, 54) -> Conv1d k3 to ``hidden`` -> residual stack
 (``residual_layers`` TCN blocks, as ``VQVAE1D``'s) -> Conv1d k3 -> (B, T, 3) = [v_x, y, v_z]: the per-frame velocity of
@@ -79,7 +80,8 @@ class GlobalMotion(Component):
         target_velocity = torch.cat([target_velocity, target_velocity[:, -1:]], dim=1)
         velocity = self(pose[..., self.legs])[..., HORIZONTAL]
         position = self.translation(pose[..., self.legs], target[:, 0])
-        terms = {"velocity": l1_with_differences(velocity, target_velocity), "position": l1_with_differences(position, target)}
+        terms = {"velocity": l1_with_differences(velocity, target_velocity),
+                 "position": l1_with_differences(position, target)}
         return terms["velocity"] + terms["position"], terms
 
     def _step(self, batch: dict[str, torch.Tensor], stage: str) -> torch.Tensor:
