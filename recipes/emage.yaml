@@ -7,7 +7,8 @@
 # code_dim = 256, 256 codes, frame-rate codes (vae_layer 2; lower 4), lr 3e-4, 500-800 epochs; global motion
 # VAEConvZero (vae_layer 4); transformer hidden 768, 4 heads, ff 1536, audio_f = motion_f 256, word_dims 300,
 # vocabulary 11195, 25 speakers, layers face 4 / word hints 8 / self-encoder 1 / upper, hands, lower 1; 400 epochs,
-# batch 64, Adam lr 5e-4, gradient norm 0.99, mask ratio 0.05 -> 1 over the epochs, 64-frame windows, 4 seed frames.
+# batch 64, Adam lr 5e-4 betas (0.5, 0.999), gradient norm 0.99, mask ratio 0.05 -> 1 over the epochs, 64-frame
+# windows, 4 seed frames.
 # At that size: ~128.7 M transformer parameters (audio_dim 42, vocabulary 11195) + 11.46 M in the five stages.
 # CPU size here: VQs hidden = code_dim 64, 256 codes, residual_layers 1 (lower 2), global motion hidden 64;
 # transformer hidden 128, audio_f = motion_f 64, face 2 / word hints 2 / self 1 / parts 1 layers, motion encoder 1
@@ -54,7 +55,7 @@ model:
       init_args: {layout: beat2, hidden: 64, residual_layers: 2, lr: 3.0e-4}
     optimizer:
       class_path: torch.optim.Adam
-      init_args: {lr: 5.0e-4}
+      init_args: {lr: 5.0e-4, betas: [0.5, 0.999]}   # the release's opt_betas
     fgd:
       class_path: EmageFGDAutoencoder
 data:

@@ -162,8 +162,12 @@ def test_emage_recipe_fits_two_steps_and_tests(tmp_path):
     import json
     import os
 
+    import numpy as np
+    import soundfile as sf
     from shrink import tiny_args
 
+    from hipkit.data.beat2 import read_beat2_npz
+    from hipkit.generate import generate
     from hipkit.lightning_cli import HipkitCLI
 
     recipe = Path(__file__).resolve().parents[2] / "recipes" / "emage.yaml"
@@ -179,6 +183,11 @@ def test_emage_recipe_fits_two_steps_and_tests(tmp_path):
     assert {"test/FGD", "test/BC", "test/Diversity", "test/loss", "test/latent_full", "test/code_full"} <= set(metrics)
     assert all(v == v for v in metrics.values())  # no NaN
     assert any(k.startswith("parts.global_motion.") for k in model["state_dict"])
+    speech = tmp_path / "speech.wav"
+    sf.write(speech, 0.3 * np.sin(2 * np.pi * 180 * np.arange(3 * 16000) / 16000), 16000)
+    written = generate(run / "checkpoints" / "last.ckpt", speech, tmp_path / "out", video=False)
+    motion = read_beat2_npz(written["npz"])  # 90 frames: two windows of the 64-frame model
+    assert motion.poses.shape == (90, 165) and motion.expressions.shape == (90, 100) and motion.trans.shape == (90, 3)
 
 
 def test_emage_recipe_instantiates_at_the_cpu_size_on_hip_beat2_data(tmp_path):
@@ -190,6 +199,9 @@ def test_emage_recipe_instantiates_at_the_cpu_size_on_hip_beat2_data(tmp_path):
     assert (model.parts.codes, model.parts.code_dim, model.mask_epochs) == (256, 64, 40)
     assert sum(p.numel() for p in model.parameters() if p.requires_grad) == 2_459_085
     assert sum(p.numel() for p in model.parts.parameters()) == 503_080
+    optimizer = model.configure_optimizers()[0]
+    assert type(optimizer) is torch.optim.Adam and optimizer.defaults["betas"] == (0.5, 0.999)
+    assert model.gradient_clip == 0.99 and optimizer.defaults["lr"] == 5e-4
     recipes = Path(__file__).resolve().parents[2] / "recipes"
     recipe, hip = (yaml.safe_load((recipes / f"{name}.yaml").read_text()) for name in ("emage", "hip_beat2"))
     assert recipe["data"] == hip["data"] and recipe["stages"]["fgd"] == hip["stages"]["fgd"]

@@ -22,10 +22,15 @@ layout's pose (the face's last channels are the face), the eyes left at 0 (the n
 the release leaves them at the identity), and the translation replaced by ``global_motion``'s from the decoded legs,
 integrated from ``start`` (the release: the ground truth's first frame).
 
-Fidelity note (lower_vq): the release's lower part is 54 leg channels + the translation velocity (x, z; y as height)
-+ 4 foot contacts (61). BEAT2's layout holds neither velocities nor contacts: lower_vq encodes the legs and the
-layout's normalised translation (57). Its translation channels only shape the lower codes; the output translation
-is global_motion's, as in the release's test.
+Fidelity notes:
+- lower_vq: the release's lower part (``beat_sep_lower.py``, ``emage_trainer.py`` ``_load_data``) is the 54 leg
+  channels + the translation (the npz's ``trans``, metres) + 4 foot contacts (feet joints 7, 8, 10, 11 moving less
+  than 0.01 m per frame) = 61. BEAT2's layout holds no contacts: lower_vq encodes the legs and the layout's
+  normalised translation (57). Its translation channels only shape the lower codes; the output translation is
+  global_motion's, as in the release's test (which reads channels 54:57 as a velocity only for its window seeds).
+- Losses: ``VQVAE1D``'s (L1 + velocity L1 + commitment, EMA codebook), not the release's trainers' (``ae_trainer``,
+  ``aeface_trainer``, ``aelowerfoot_trainer``: geodesic rotation loss, velocity and acceleration L1, contact MSE,
+  SMPL-X vertex terms, codebook + commitment loss); Adam's default betas (the release: 0.5, 0.999).
 """
 from __future__ import annotations
 

@@ -15,8 +15,8 @@ MAGE transformer (``hipkit.components.mage_transformer``) on their codes, three 
 
 Loss: per pass, ``latent_weight`` (the release's lf = lu = lh = ll = 3) x MSE of each part's latent to its VQ code
 vectors + cross-entropy of its code logits, the code terms weighted (face 0 = ``face_code_weight``, the others 1) in
-pass 1 and all 1 in passes 2 and 3. Adam at lr 5e-4 (``lr_base``), gradient norm clipped at 0.99
-(``grad_norm``), batch 64, 400 epochs in the release.
+pass 1 and all 1 in passes 2 and 3. Adam at lr 5e-4 (``lr_base``), betas (0.5, 0.999) (``utils/config.py``
+``opt_betas``), gradient norm clipped at 0.99 (``grad_norm``), batch 64, 400 epochs in the release.
 
 Inference (``_g_test``), deterministic (``stochastic = False``): windows of ``pose_length`` (64) frames that overlap
 by ``pre_frames``; the first window's seed frames are the batch's pose (all frames masked when the batch has none),
@@ -41,7 +41,7 @@ Fidelity notes (not the release):
   them from the lower VQ's translation velocity).
 - Clips are not cropped to a multiple of 8 frames, and the last window may be shorter than ``pose_length`` (the
   release drops the remainder); generation needs T > ``pre_frames``.
-- Optimiser: Adam (the release's ``create_optimizer`` default was not read); no learning-rate schedule.
+- No learning-rate schedule (the release's step policy decays at ``decay_epochs`` 9999, after its 400 epochs).
 - The release's geodesic / velocity pose losses are created by its trainer but not used in ``_g_training``; none here.
 """
 from __future__ import annotations
