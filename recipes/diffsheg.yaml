@@ -12,6 +12,9 @@
 # CPU size here: audio width 32, audio condition 64, 2 layers, d_model 64, 4 heads, ff 128 (~1.0 M parameters);
 # the diffusion schedule is the official one (1000 training steps, 25 DDIM steps); 40 epochs, the gesture-stage
 # budget every row of the tables trains under (hip_full.yaml's), at the data's batch 64 and 34-frame windows.
+# HuBERT branch (the release's, off here: no checkpoint can be bundled): data.init_args.audio_encoder ConcatFeatures
+# {encoders: [LibrosaFeatures, Wav2Vec2Features {model_dir: <local hubert-large-ls960-ft>, model_type: hubert}]},
+# model.init_args.audio_dim 42 + 1024 and hubert_dim 1024.
 # BEAT2: model.init_args.layout: beat2 and face_dim: 100, the data and FGD encoder of recipes/hip_beat2.yaml.
 seed_everything: 0
 trainer:

@@ -17,3 +17,17 @@ def save_tiny_wav2vec2(folder: Path, hidden: int = 32, classifier: bool = False)
     model = transformers.Wav2Vec2ForSequenceClassification if classifier else transformers.Wav2Vec2Model
     model(config).save_pretrained(folder)
     return folder
+
+
+def save_tiny_hubert(folder: Path, hidden: int = 24) -> Path:
+    """A 2-layer ``HubertModel`` with hubert-large's layout (layer-norm conv front end, stable layer norm) and the
+    timing of ``save_tiny_wav2vec2``."""
+    import transformers
+
+    config = transformers.HubertConfig(
+        hidden_size=hidden, num_hidden_layers=2, num_attention_heads=2, intermediate_size=48, conv_dim=(16, 16),
+        conv_kernel=(10, 3), conv_stride=(5, 2), num_conv_pos_embeddings=16, num_conv_pos_embedding_groups=2,
+        feat_extract_norm="layer", do_stable_layer_norm=True)
+    torch.manual_seed(0)
+    transformers.HubertModel(config).save_pretrained(folder)
+    return folder

@@ -11,9 +11,9 @@ SMALL = dict(audio_width=8, audio_latent=8, d_model=16, layers=2, heads=2, ff=16
              window=10, overlap=3)
 
 
-def make_diffsheg(layout="beat", seed=0, **kwargs):
+def make_diffsheg(layout="beat", seed=0, audio_dim=A, **kwargs):
     torch.manual_seed(seed)
-    return DiffSHEG(A, layout=layout, **{**SMALL, **kwargs})
+    return DiffSHEG(audio_dim, layout=layout, **{**SMALL, **kwargs})
 
 
 @cache
@@ -167,3 +167,72 @@ def test_diffsheg_recipe_fits_two_steps_and_tests(tmp_path):
     assert all(v == v for v in metrics.values())  # no NaN
     checkpoint = torch.load(run / "checkpoints" / "last.ckpt", weights_only=True)
     assert any(k.startswith("gesture.") for k in checkpoint["state_dict"])
+
+
+def test_the_hubert_branch_at_the_release_size():
+    from hipkit.systems.diffsheg import HubertEncoder
+
+    assert sum(p.numel() for p in HubertEncoder(1024).parameters()) == 1024 * 128 * 3 + 2 * 128 + 128 * 128 * 3
+    plain, with_hubert = DiffSHEG(128), DiffSHEG(128 + 1024, hubert_dim=1024)
+    count = [sum(p.numel() for p in m.parameters()) for m in (plain, with_hubert)]
+    assert count[0] == 152_438_384 + 64 * 128  # no branch: the model as before (152,438,384 at audio_dim 64)
+    # two encoders + every layer's condition LN and Linear(., 2 d_model) 128 inputs wider, 2 x 8 layers
+    assert count[1] - count[0] == 2 * 442_624 + 16 * (2 * 128 + 128 * 1024)
+    assert 155e6 < count[1] < 156e6 and with_hubert.audio_in.in_features == 128  # the release's ~155 M
+    assert not any("hubert" in k for k in plain.state_dict())
+    with pytest.raises(ValueError, match="hubert_dim"):
+        make_diffsheg(hubert_dim=A)
+
+
+def test_the_hubert_branch_reads_a_local_hubert_checkpoints_features(tmp_path):
+    pytest.importorskip("transformers")
+    import numpy as np
+    from tiny_wav2vec2 import save_tiny_hubert
+
+    from hipkit.audio.concat import ConcatFeatures
+    from hipkit.audio.librosa_features import LibrosaFeatures
+    from hipkit.audio.wav2vec2 import Wav2Vec2Features
+
+    mel, hubert = LibrosaFeatures(), Wav2Vec2Features(save_tiny_hubert(tmp_path / "hubert"), model_type="hubert")
+    encoder = ConcatFeatures([mel, hubert])
+    wave = (0.1 * np.random.default_rng(0).standard_normal(16000)).astype(np.float32)
+    features = encoder.frames(wave, 10, "wave")  # 10 frames at 15 fps
+    assert encoder.dim == mel.dim + 24 == features.shape[1]
+    np.testing.assert_array_equal(features[:, mel.dim:], hubert.encode(wave, 10))
+    model = make_diffsheg(audio_dim=encoder.dim, hubert_dim=hubert.dim).eval()
+    assert model.audio_in.in_features == mel.dim and model.expression.hubert is not None
+    for p in model.parameters():  # the zero-initialised outputs would hide every path
+        torch.nn.init.normal_(p, 0.0, 0.2)
+    audio = torch.from_numpy(features)[None].expand(2, -1, -1)
+    x_t, t, speaker = torch.randn(2, 10, 141 + F), torch.tensor([10, 500]), torch.tensor([0, 1])
+    eps = model.denoise(x_t, t, (audio, speaker))
+    other = audio.clone()
+    other[..., mel.dim:] = torch.flip(other[..., mel.dim:], dims=[1])  # other HuBERT, the same mel
+    eps_other = model.denoise(x_t, t, (other, speaker))
+    assert not torch.allclose(eps[..., :141], eps_other[..., :141]) and not torch.allclose(eps[..., 141:],
+                                                                                        eps_other[..., 141:])
+    batch = {**layout_batch("beat", t=10), "audio_features": audio}
+    model.train()
+    model.zero_grad()
+    model.losses(batch, model(batch))["loss"].backward()
+    assert all(p.grad is not None and p.grad.abs().sum() > 0 for p in model.expression.hubert.parameters())
+
+
+def test_the_recipe_takes_hubert_through_the_datamodules_audio_encoder(tmp_path):
+    pytest.importorskip("transformers")
+    import json
+
+    from tiny_wav2vec2 import save_tiny_hubert
+
+    from hipkit.audio.concat import ConcatFeatures
+
+    hubert = save_tiny_hubert(tmp_path / "hubert")
+    encoder = {"class_path": "ConcatFeatures", "init_args": {"encoders": [
+        {"class_path": "LibrosaFeatures"},
+        {"class_path": "Wav2Vec2Features", "init_args": {"model_dir": str(hubert), "model_type": "hubert"}}]}}
+    cli = recipe_cli("diffsheg", tmp_path, "--data.init_args.audio_encoder", json.dumps(encoder),
+                     "--model.init_args.audio_dim", "66", "--model.init_args.hubert_dim", "24")
+    audio_encoder = cli.datamodule.audio_encoder
+    assert type(audio_encoder) is ConcatFeatures and audio_encoder.dim == 66
+    assert [e.dim for e in audio_encoder.encoders] == [42, 24] and audio_encoder.encoders[1].model_type == "hubert"
+    assert cli.model.hubert_dim == 24 and cli.model.gesture.hubert is not None

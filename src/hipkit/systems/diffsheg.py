@@ -7,11 +7,18 @@ in the release's form (``LinearAttentionLayer``: softmax of the queries over eac
 time, y = q (k^T v); every residual branch goes through a timestep-styled block LN -> (1 + scale) x + shift -> SiLU ->
 zero-initialised Linear; the feed-forward reads its input without a norm; dropout 0):
 
-- audio layer: audio_features (B, T, A) -> Linear ``audio_width`` (hipkit's, standing in for the release's mel-128)
-  -> one layer styled by the timestep; its output is concatenated to its input (B, T, 2 x audio_width). The
+- audio layer: audio_features (B, T, A - H) -> Linear ``audio_width`` (hipkit's, standing in for the release's
+  mel-128) -> one layer styled by the timestep; its output is concatenated to its input (B, T, 2 x audio_width). The
   release's residual around the missing condition projection doubles the layer's input (x + x); kept.
+- HuBERT branch (the release's ``--addHubert`` and ``--encode_hubert``, both True by default): with ``hubert_dim`` H
+  > 0 the last H columns of audio_features are HuBERT features (the release: HuBERT-large, 1024), read by neither
+  the audio layer nor its Linear; each transformer encodes them with its own ``HubertEncoder`` (Conv1d H -> 128,
+  kernel 3, no bias, BatchNorm, GELU, Conv1d 128 -> 128) and appends the code to every layer's condition. The
+  DataModule gives both kinds of audio in one tensor with ``ConcatFeatures`` ([mel, HuBERT]; see
+  ``recipes/diffsheg.yaml``), so the features are computed once per file and cached, as the release's offline
+  ``extract_hubert.py``; H = 0 (the default) builds no branch (the model without HuBERT, as before).
 - expression transformer: face x_t (B, T, F) -> Linear d_model + sinusoidal positions; ``layers`` layers, each
-  x <- x + MLP(LN [x, audio]) (the release's ``mlp_includeX`` + ``cond_residual``: LN, Linear 2 d_model, SiLU, Linear
+  x <- x + MLP(LN [x, audio(, hubert)]) (the release's ``mlp_includeX`` + ``cond_residual``: LN, Linear 2 d_model, SiLU, Linear
   d_model), then self-attention and feed-forward; -> Linear F: the face's eps. Style = timestep MLP + speaker MLP
   (one-hot ``speakers`` -> 4 d_model -> SiLU -> 4 d_model), each transformer its own.
 - gesture transformer: the same on the pose x_t (B, T, D), its condition also holding the expression's predicted
@@ -32,9 +39,11 @@ keeps, and its ``get_schedule_jump_cjm_ddim``), and blends the overlap linearly 
 on BEAT). Noise from torch's global RNG (``stochastic = True``).
 
 Fidelity choices (not the release):
-- Audio: the DataModule's ``audio_features`` through a Linear, not mel-128 + HuBERT-large conv-encoded to 128
-  (the release concatenates the encoded HuBERT to each layer's condition; configure a HuBERT audio encoder in the
-  data to get its content, without the separate branch).
+- Audio: the DataModule's ``audio_features`` through a Linear (at the CPU recipe LibrosaFeatures, not the release's
+  mel-128 of its own extraction); the HuBERT branch is off there (no checkpoint can be bundled), on with
+  ``hubert_dim`` and a ``ConcatFeatures`` encoder. With it, hipkit's condition order is [audio, face x0, HuBERT code]
+  for the gesture net (the release: [audio, HuBERT code, face x0]; a permutation of the condition Linear's inputs),
+  and the HuBERT columns are standardised with the other audio columns by the DataModule.
 - Positions: sinusoidal, computed for any length (the release's ``pe_sinu`` table holds 1200 frames).
 - Speakers: the data's speaker ids, one-hot over ``speakers`` (30 on BEAT, as the release).
 Guessed: none of the above (read from the release). hipkit's own: the CPU size of ``recipes/diffsheg.yaml``.
@@ -118,21 +127,40 @@ class LinearAttentionLayer(nn.Module):
         return x + self.ff_out(self.ff(x), style)
 
 
+class HubertEncoder(nn.Module):
+    """HuBERT features (B, T, H) -> (B, T, width): Conv1d(k 3, no bias) -> BatchNorm -> GELU -> Conv1d(k 3, no bias)
+    over time (the release's ``hubert_encoder``; 442,624 parameters at H 1024, width 128)."""
+
+    def __init__(self, hubert_dim: int, width: int = 128) -> None:
+        super().__init__()
+        self.net = nn.Sequential(nn.Conv1d(hubert_dim, width, 3, padding=1, bias=False), nn.BatchNorm1d(width),
+                                 nn.GELU(), nn.Conv1d(width, width, 3, padding=1, bias=False))
+
+    def forward(self, features: torch.Tensor) -> torch.Tensor:
+        return self.net(features.transpose(1, 2)).transpose(1, 2)
+
+
 class MotionDenoiser(nn.Module):
-    """x_t (B, T, C), t (B,), condition (B, T, K), speaker one-hot (B, S) -> eps (B, T, C) (the release's
-    ``MotionTransformer``)."""
+    """x_t (B, T, C), t (B,), condition (B, T, K), speaker one-hot (B, S)[, HuBERT features (B, T, H)] -> eps
+    (B, T, C) (the release's ``MotionTransformer``); with ``hubert_dim`` > 0 the encoded HuBERT (B, T, 128) joins
+    the condition."""
 
     def __init__(self, channels: int, condition_dim: int, speakers: int, width: int, layers: int, heads: int,
-                 ff: int) -> None:
+                 ff: int, hubert_dim: int = 0, hubert_width: int = 128) -> None:
         super().__init__()
         self.width, style = width, 4 * width
         self.embed = nn.Linear(channels, width)
         self.time = nn.Sequential(nn.Linear(width, style), nn.SiLU(), nn.Linear(style, style))
         self.speaker = nn.Sequential(nn.Linear(speakers, style), nn.SiLU(), nn.Linear(style, style))
+        condition_dim += hubert_width if hubert_dim else 0
         self.layers = nn.ModuleList(LinearAttentionLayer(width, heads, ff, style, condition_dim) for _ in range(layers))
         self.out = nn.Linear(width, channels)
+        self.hubert = HubertEncoder(hubert_dim, hubert_width) if hubert_dim else None
 
-    def forward(self, x_t: torch.Tensor, t: torch.Tensor, condition: torch.Tensor, speaker: torch.Tensor):
+    def forward(self, x_t: torch.Tensor, t: torch.Tensor, condition: torch.Tensor, speaker: torch.Tensor,
+                hubert: torch.Tensor | None = None):
+        if self.hubert is not None:
+            condition = torch.cat([condition, self.hubert(hubert)], dim=-1)
         style = self.time(sinusoid(t, self.width)) + self.speaker(speaker)
         h = self.embed(x_t) + sequence_positions(x_t.shape[1], self.width, x_t.device)
         for layer in self.layers:
@@ -145,7 +173,9 @@ class DiffSHEG(BaselineSystem):
     sampled outside training, and the loss terms where the batch holds both.
 
     Args:
-        audio_dim: audio feature width of the DataModule.
+        audio_dim: audio feature width of the DataModule (HuBERT columns included).
+        hubert_dim: the trailing audio columns that are HuBERT features (the release: 1024, HuBERT-large), each
+            transformer encoding them to 128 for its condition; 0 (default): no HuBERT branch.
         face_dim: face channels of the data (BEAT 51 ARKit blendshapes, BEAT2 100 FLAME expressions).
         audio_width: the audio layer's width (the release: 128, its mel bands); audio_latent: the projected audio
             condition of each transformer (256).
@@ -165,6 +195,7 @@ class DiffSHEG(BaselineSystem):
         self,
         audio_dim: int,
         face_dim: int = 51,
+        hubert_dim: int = 0,
         audio_width: int = 128,
         audio_latent: int = 256,
         d_model: int = 512,
@@ -197,30 +228,36 @@ class DiffSHEG(BaselineSystem):
         self.diffusion = GaussianDiffusion(diffusion_steps, prediction="eps")
         if not 1 <= ddim_steps <= diffusion_steps:
             raise ValueError(f"DiffSHEG: ddim_steps must be in [1, {diffusion_steps}], got {ddim_steps}")
-        self.audio_dim, self.face_dim, self.speakers = audio_dim, face_dim, speakers
+        if not 0 <= hubert_dim < audio_dim:
+            raise ValueError(f"DiffSHEG: hubert_dim must be in [0, audio_dim={audio_dim}) (the trailing HuBERT "
+                             f"columns of the audio features), got {hubert_dim}")
+        self.audio_dim, self.face_dim, self.speakers, self.hubert_dim = audio_dim, face_dim, speakers, hubert_dim
         self.ddim_steps, self.window, self.overlap = ddim_steps, window, overlap
         self.repaint = dict(jump_length=jump_length, jump_n_sample=jump_n_sample, start=outpaint_start, blend=blend)
         repaint_path(ddim_steps, jump_length, jump_n_sample, outpaint_start)  # its ValueError at construction
         self.weights = dict(eps=eps_weight, velocity=velocity_weight, x0=x0_weight)
-        self.audio_in = nn.Linear(audio_dim, audio_width)
+        self.audio_in = nn.Linear(audio_dim - hubert_dim, audio_width)
         self.audio_time = nn.Sequential(nn.Linear(d_model, 4 * d_model), nn.SiLU(),
                                         nn.Linear(4 * d_model, 4 * d_model))
         self.audio_layer = LinearAttentionLayer(audio_width, heads, ff, 4 * d_model)
         self.audio_proj = nn.ModuleList(nn.Linear(2 * audio_width, audio_latent) for _ in range(2))
-        self.expression = MotionDenoiser(face_dim, audio_latent, speakers, d_model, layers, heads, ff)
-        self.gesture = MotionDenoiser(self.layout.dim, audio_latent + face_dim, speakers, d_model, layers, heads, ff)
+        self.expression = MotionDenoiser(face_dim, audio_latent, speakers, d_model, layers, heads, ff, hubert_dim)
+        self.gesture = MotionDenoiser(self.layout.dim, audio_latent + face_dim, speakers, d_model, layers, heads, ff,
+                                      hubert_dim)
         self.freeze_stages()
 
     def denoise(self, x_t: torch.Tensor, t: torch.Tensor, cond: tuple[torch.Tensor, torch.Tensor]) -> torch.Tensor:
         """[pose, face] x_t (B, T, D + F), t (B,), (audio (B, T, A), speaker (B,)) -> eps (B, T, D + F)."""
         audio, speaker = cond
+        audio, hubert = audio.split([self.audio_dim - self.hubert_dim, self.hubert_dim], dim=-1)
+        hubert = hubert if self.hubert_dim else None
         pose_t, face_t = x_t.split([self.layout.dim, self.face_dim], dim=-1)
         a = self.audio_in(audio)
         a = torch.cat([a, self.audio_layer(2 * a, self.audio_time(sinusoid(t, self.expression.width)))], dim=-1)
         one_hot = F.one_hot(speaker, self.speakers).to(x_t)
-        face_eps = self.expression(face_t, t, self.audio_proj[0](a), one_hot)
+        face_eps = self.expression(face_t, t, self.audio_proj[0](a), one_hot, hubert)
         face_x0 = self.diffusion.predict_x0_eps(face_eps.detach(), face_t, t)[0]  # one-way face -> body
-        pose_eps = self.gesture(pose_t, t, torch.cat([self.audio_proj[1](a), face_x0], dim=-1), one_hot)
+        pose_eps = self.gesture(pose_t, t, torch.cat([self.audio_proj[1](a), face_x0], dim=-1), one_hot, hubert)
         return torch.cat([pose_eps, face_eps], dim=-1)
 
     def sample(self, audio: torch.Tensor, speaker: torch.Tensor) -> torch.Tensor:
