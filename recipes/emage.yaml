@@ -9,7 +9,8 @@
 # vocabulary 11195, 25 speakers, layers face 4 / word hints 8 / self-encoder 1 / upper, hands, lower 1; 400 epochs,
 # batch 64, Adam lr 5e-4 betas (0.5, 0.999), gradient norm 0.99, mask ratio 0.05 -> 1 over the epochs, 64-frame
 # windows, 4 seed frames.
-# At that size: ~128.7 M transformer parameters (audio_dim 42, vocabulary 11195) + 11.46 M in the five stages.
+# At that size: 128.7 M transformer parameters (audio_dim 42, vocabulary 11195; the release's MAGE_Transformer uses
+# 134.5 M, builds 146.3 M with its two unused template layers; the gap is its WavEncoder) + 11.46 M in the stages.
 # CPU size here: VQs hidden = code_dim 64, 256 codes, residual_layers 1 (lower 2), global motion hidden 64;
 # transformer hidden 128, audio_f = motion_f 64, face 2 / word hints 2 / self 1 / parts 1 layers, motion encoder 1
 # residual layer (~2.46 M trainable at vocabulary 512 + 0.50 M in the stages); 40 epochs for each stage and the

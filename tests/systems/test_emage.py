@@ -154,7 +154,14 @@ def test_official_and_cpu_sizes():
     model = EMAGE(*stages, 42, 11195)
     count = sum(p.numel() for p in model.mage.parameters())
     assert count == 128_716_949
-    assert sum(p.numel() for p in model.mage.word_hints.parameters()) == 56_727_552  # 8 layers of d 768, ff 1536
+    size = {name: sum(p.numel() for p in module.parameters()) for name, module in model.mage.named_children()}
+    # the release's MAGE_Transformer, module by module (built from models/emage.py at d 768, vocabulary 11195)
+    assert (size["face_decoder"], size["word_hints"], size["self_encoder"]) == (28_363_776, 56_727_552, 4_727_040)
+    assert (size["part_decoders"], size["to_part"], size["classifiers"]) == (3 * 7_090_944, 3 * 1_181_184,
+                                                                             4 * 394_240)
+    assert size["feature_to_face"] == 393_984 and size["body_hints_face"] == size["body_hints_body"] == 394_240
+    assert size["fusion_face"] - sum(p.numel() for p in model.mage.fusion_face.audio.parameters()) == \
+        3_358_500 + 77_056 + 262_656  # word embedding, its Linear and at_attn, as the release's
     assert sum(p.numel() for p in model.parts.parameters()) == 11_455_400
 
 

@@ -28,10 +28,13 @@ through the frozen decoders (``EmageParts.decode``): pose (B, T, 333), face (B, 
 In evaluation ``forward`` also returns pass 1's losses (on the whole clip).
 
 Official size (``configs/emage.yaml``): hidden 768, 4 heads, ff 1536, audio_f = motion_f 256, word_dims 300,
-vocabulary 11195, 25 speakers, 64-frame windows; ~129 M parameters in the transformer at audio_dim 42 (the release's
-modules counted with hipkit's audio TCN; word embeddings 2 x 3.36 M, word-hint decoder 56.7 M, face decoder 28.4 M)
-+ 11.46 M in the five stages (128,716,949 + 11,455,400). CPU size (``recipes/emage.yaml``): 2,459,085 trainable
-(vocabulary 512) + 503,080 in the stages.
+vocabulary 11195, 25 speakers, 64-frame windows. Parameters: hipkit 128,716,949 in the transformer at audio_dim 42
+(word embeddings 2 x 3.36 M, word-hint decoder 56.7 M, face decoder 28.4 M, part decoders 3 x 7.09 M, self-encoder
+4.73 M: the release's module sizes) + 11,455,400 in the five stages. The release's ``MAGE_Transformer`` built from
+``models/emage.py`` holds 146,318,233, of which 11,817,984 are its two template layers (``transformer_de_layer``,
+``transformer_en_layer``, registered but only copied) and 2 x 3,327,360 its ``WavEncoder``s (hipkit's audio TCNs:
+2 x 634,112); used: 134,500,249; its five stages hold 14,175,402. CPU size (``recipes/emage.yaml``): 2,459,085
+trainable (vocabulary 512) + 503,080 in the stages.
 
 Fidelity notes (not the release):
 - Audio: the DataModule's per-frame features (hipkit's librosa features by default), not onset + amplitude of the
