@@ -13,12 +13,14 @@ Returns out (B, D, L) in u's dtype, and the last state (B, D, N) when ``return_l
 When ``mamba_ssm`` is installed and u is on a CUDA device, its fused kernel ``selective_scan_fn`` runs instead (same
 arguments, same result up to float rounding).
 
-Formulation (measured): the recurrence is a loop over L with the whole (B, D, N) state updated at once per step
-(one fused multiply-add), time-major so each step reads contiguous memory, inside an autograd Function whose
-backward is the reverse-time scan g_t = dL/dx_t + a_{t+1} g_{t+1} (a = exp(delta A)), so no autograd graph is built
-per step. A chunked log-space formulation (cumulative sums of delta A within chunks of 16 steps, loop over chunks)
-was 4x (L = 34) to 18x (L = 300) slower forward + backward on one CPU thread at B 64, D 256, N 16, and it overflows
-exp(-cumsum) when the decay within a chunk passes ~88 in float32; the loop has no such limit.
+Formulation (measured on one CPU thread, B 64, N 16): a loop over L that updates the whole (B, D, N) state per step
+(one fused multiply-add, time-major contiguous slices) and reads y_t at once, in an autograd Function whose backward
+is the reverse-time scan g_t = dL/dx_t + exp(delta_{t+1} A) g_{t+1}; no (B, D, L, N) tensor is built except the
+states kept for the backward, and no autograd graph per step. ``benchmarks/bench_selective_scan.py``: 1.6-1.9x
+the naive step-by-step loop forward (D 256..1536, L 34 and 300), 2.3x (L 34) and 7.6x (L 300) forward + backward
+at D 256. A chunked log-space formulation (cumulative sums of delta A within chunks of 16 steps, a loop over chunks,
+autograd) was 4x (L 34) to 18x (L 300) slower than the loop forward + backward at D 256, and its exp(-cumsum)
+overflows once the decay within a chunk passes ~88 in float32; the loop has no such limit.
 
 Deviations from ``selective_scan_ref``: it computes in float32 whatever the input (float64 inputs lose precision);
 here the compute dtype is float32 or u's dtype if wider (float64 stays float64). Complex A (S4D-Lin) is not
@@ -38,29 +40,47 @@ except ImportError:
 KERNEL_DEVICES = ("cuda",)  # device types on which ``fused_selective_scan`` runs
 
 
-class LinearRecurrence(torch.autograd.Function):
-    """h_t = a_t * h_{t-1} + b_t with h_{-1} = 0, over the first dimension: a, b (L, ...) -> h (L, ...)."""
+class _Scan(torch.autograd.Function):
+    """The recurrence, one step at a time: dt, u (L, B, D); A (D, N); B, C (L or 1, B or 1, D or 1, N)
+    -> y (L, B, D), last state (B, D, N). Backward: the reverse-time scan of dL/dx_t (states kept when needed)."""
 
     @staticmethod
-    def forward(ctx, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-        h = torch.empty_like(b)
-        h[0] = b[0]
-        for t in range(1, b.shape[0]):
-            torch.addcmul(b[t], a[t], h[t - 1], out=h[t])
-        ctx.save_for_backward(a, h)
-        return h
+    def forward(ctx, dt, u, A, B, C):
+        drive = dt * u
+        x = dt.new_zeros(*dt.shape[1:], A.shape[1])
+        y = torch.empty_like(dt)
+        keep = any(ctx.needs_input_grad)
+        states = dt.new_empty(dt.shape[0], *x.shape) if keep else None
+        for t in range(dt.shape[0]):
+            x = torch.addcmul(drive[t, ..., None] * B[t % B.shape[0]], torch.exp(dt[t, ..., None] * A), x)
+            y[t] = (x * C[t % C.shape[0]]).sum(-1)
+            if keep:
+                states[t] = x
+        ctx.save_for_backward(dt, u, A, B, C, states)
+        return y, x
 
     @staticmethod
     @torch.autograd.function.once_differentiable
-    def backward(ctx, grad_h: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        a, h = ctx.saved_tensors
-        grad_b = torch.empty_like(grad_h)  # dL/db_t = dL/dh_t (total, through later steps too)
-        grad_b[-1] = grad_h[-1]
-        for t in range(grad_h.shape[0] - 2, -1, -1):
-            torch.addcmul(grad_h[t], a[t + 1], grad_b[t + 1], out=grad_b[t])
-        grad_a = torch.zeros_like(a)
-        torch.mul(grad_b[1:], h[:-1], out=grad_a[1:])
-        return grad_a, grad_b
+    def backward(ctx, grad_y, grad_last):
+        dt, u, A, B, C, states = ctx.saved_tensors
+        drive = dt * u
+        grad_dt, grad_drive = torch.zeros_like(dt), torch.empty_like(dt)
+        grad_A, grad_B, grad_C = torch.zeros_like(A), torch.zeros_like(B), torch.zeros_like(C)
+        grad_x = grad_last.clone()  # dL/dx_t, from the outputs at t and after
+        for t in range(dt.shape[0] - 1, -1, -1):
+            b, c = B[t % B.shape[0]], C[t % C.shape[0]]
+            grad_x.addcmul_(grad_y[t, ..., None], c)
+            grad_C[t % C.shape[0]] += (grad_y[t, ..., None] * states[t]).sum_to_size(c.shape)
+            grad_B[t % B.shape[0]] += (grad_x * drive[t, ..., None]).sum_to_size(b.shape)
+            grad_drive[t] = (grad_x * b).sum(-1)
+            if t == 0:
+                break
+            decay = torch.exp(dt[t, ..., None] * A)
+            grad_log = grad_x * states[t - 1] * decay  # dL/d(dt_t A)
+            grad_dt[t] = (grad_log * A).sum(-1)
+            grad_A += (grad_log * dt[t, ..., None]).sum(0)
+            grad_x.mul_(decay)
+        return grad_dt + grad_drive * u, grad_drive * dt, grad_A, grad_B, grad_C
 
 
 def _time_major(m: torch.Tensor, name: str, batch: int, dim: int, dtype: torch.dtype) -> torch.Tensor:
@@ -68,9 +88,9 @@ def _time_major(m: torch.Tensor, name: str, batch: int, dim: int, dtype: torch.d
     if m.dim() == 2:
         return m.to(dtype)[None, None]
     if m.dim() == 3 and m.shape[0] == batch:
-        return m.to(dtype).permute(2, 0, 1)[:, :, None, :]
+        return m.to(dtype).permute(2, 0, 1)[:, :, None, :].contiguous()
     if m.dim() == 4 and m.shape[0] == batch and dim % m.shape[1] == 0:
-        return m.to(dtype).repeat_interleave(dim // m.shape[1], dim=1).permute(3, 0, 1, 2)
+        return m.to(dtype).repeat_interleave(dim // m.shape[1], dim=1).permute(3, 0, 1, 2).contiguous()
     raise ValueError(
         f"selective_scan: {name} must be (D, N), (B, N, L) or (B, G, N, L) with D divisible by G "
         f"(B={batch}, D={dim}), got {tuple(m.shape)}"
@@ -95,17 +115,16 @@ def selective_scan_torch(u, delta, A, B, C, D=None, z=None, delta_bias=None, del
         delta = delta + delta_bias.to(dtype)[:, None]
     if delta_softplus:
         delta = F.softplus(delta)
-    delta_t = delta.permute(2, 0, 1)[..., None]  # (L, B, D, 1)
-    decay = torch.exp(delta_t * A.to(dtype))  # (L, B, D, N)
-    drive = (delta_t * u_c.permute(2, 0, 1)[..., None]) * _time_major(B, "B", batch, dim, dtype)
-    state = LinearRecurrence.apply(decay, drive.contiguous())  # (L, B, D, N)
-    y = (state * _time_major(C, "C", batch, dim, dtype)).sum(-1).permute(1, 2, 0)  # (B, D, L)
+    time_major = lambda m: m.permute(2, 0, 1).contiguous()  # (B, D, L) -> (L, B, D)
+    y, last = _Scan.apply(time_major(delta), time_major(u_c), A.to(dtype),
+                          _time_major(B, "B", batch, dim, dtype), _time_major(C, "C", batch, dim, dtype))
+    y = y.permute(1, 2, 0)  # (B, D, L)
     if D is not None:
         y = y + u_c * D.to(dtype)[:, None]
     if z is not None:
         y = y * F.silu(z.to(dtype))
     out = y.to(u.dtype)
-    return (out, state[-1]) if return_last_state else out
+    return (out, last) if return_last_state else out
 
 
 def selective_scan(u, delta, A, B, C, D=None, z=None, delta_bias=None, delta_softplus=False,
