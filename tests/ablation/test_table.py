@@ -47,20 +47,25 @@ def finish(run_dir: Path, **metrics: float) -> Path:
     return run_dir
 
 
-def scored(run_dir: Path, fgd: list[float], files: list[str] = FILES) -> Path:
+def scored(run_dir: Path, fgd: list[float], files: list[str] = FILES, samples: list[list[float]] = ()) -> Path:
     """A finished run whose per-file states give file i the FGD-like value fgd[i] with weight 100 + 10 i (a
-    SumRatio: Σ value · weight / Σ weight) and SRGR 0.5 everywhere; test_metrics.json holds their float32 values."""
+    SumRatio: Σ value · weight / Σ weight) and SRGR 0.5 everywhere; test_metrics.json holds their float32 values.
+    ``samples``: per-file values of samples 1..K-1 of a test over K samples (logged: the mean over samples)."""
     def ratio(value: float, weight: float) -> dict:
         return {"numerator": torch.tensor(value * weight, dtype=torch.float64),
                 "denominator": torch.tensor(weight, dtype=torch.float64)}
 
-    states = FileStates({"test/fgd": {"kind": "ratio"}, "test/srgr": {"kind": "ratio"}},
-                        {name: {"test/fgd": ratio(v, 100.0 + 10 * i), "test/srgr": ratio(0.5, 100.0)}
-                         for i, (name, v) in enumerate(zip(files, fgd))})
+    def per_file(values: list[float]) -> dict:
+        return {name: {"test/fgd": ratio(v, 100.0 + 10 * i), "test/srgr": ratio(0.5, 100.0)}
+                for i, (name, v) in enumerate(zip(files, values))}
+
+    states = FileStates({"test/fgd": {"kind": "ratio"}, "test/srgr": {"kind": "ratio"}}, per_file(fgd),
+                        [per_file(values) for values in samples])
     run_dir.mkdir(parents=True, exist_ok=True)
     file_states.write(run_dir, states)
     logged = {key: torch.tensor(value, dtype=torch.float32).item() for key, value in states.values().items()}
-    return finish(run_dir, **{key.removeprefix("test/"): value for key, value in logged.items()})
+    return finish(run_dir, **{key.removeprefix("test/"): value for key, value in logged.items()},
+                  **({"SampleDiversity": 3.0} if samples else {}))
 
 
 def configure(run_dir: Path, max_epochs: int = 40, fgd_epochs: int = 15, sha: str | None = SHA["a"],
@@ -332,12 +337,12 @@ def test_scaled_metrics_and_not_built_rows(tmp_path):
     assert collect(plan, dirs, failures={})[2].cells["FGD"].values == []
 
 
-def test_a_run_tested_over_several_samples_gets_no_bootstrap_and_says_why(plan, tmp_path):
+def test_a_run_tested_over_several_samples_is_bootstrapped_with_every_sample_of_each_drawn_file(plan, tmp_path):
+    """Sample 0 is 1.5 below the reference on every file, sample 1 0.5 above: the logged mean (and the delta) is
+    0.5 below, on every file, so every resample is lower. Sample 0 alone would give -1.5 and not reproduce the log."""
     runs = tmp_path / "runs"
-    sampled = scored(runs / "face", REF_FGD)
-    logged = json.loads((sampled / "test_metrics.json").read_text())
-    (sampled / "test_metrics.json").write_text(json.dumps({**logged, "test/SampleDiversity": 3.0}))
+    sampled = scored(runs / "face", [v - 1.5 for v in REF_FGD], samples=[[v + 0.5 for v in REF_FGD]])
     dirs = {"ref": [scored(runs / "ref", REF_FGD)], "face": [sampled], "broken": [], "later": []}
-    rows = {row.variant: row for row in collect(plan, dirs, failures={})}
-    test = rows["face"].cells["FGD"].test
-    assert test.p is None and "was tested over several samples per file (test/SampleDiversity logged)" in test.reason
+    face = {row.variant: row for row in collect(plan, dirs, failures={})}["face"].cells["FGD"]
+    assert face.delta == pytest.approx(-0.5, abs=1e-5)
+    assert face.test.p == 0.0 and face.resolved

@@ -118,11 +118,14 @@ def test_saved_file_loads_with_weights_only_and_round_trips(tested, tmp_path):
     states = tested[0].test_file_states
     file_states.write(tmp_path, states)
     raw = torch.load(tmp_path / file_states.FILE_NAME, weights_only=True)
-    assert raw["format"] == 1 and list(raw["files"]) == NAMES
+    assert raw["format"] == 2 and list(raw["files"]) == NAMES and raw["samples"] == []
     assert raw["files"][NAMES[1]]["test/FGD"]["fake_outer"].shape == (4, 4)
     assert raw["files"][NAMES[1]]["test/FGD"]["fake_outer"].dtype == torch.float64
     loaded = FileStates.load(tmp_path / file_states.FILE_NAME)
     assert loaded.values() == states.values()
+    torch.save({key: value for key, value in raw.items() if key != "samples"} | {"format": 1},
+               tmp_path / file_states.FILE_NAME)  # format 1 (before several samples per file) still loads
+    assert FileStates.load(tmp_path / file_states.FILE_NAME).values() == states.values()
     file_states.write(tmp_path, None)  # a later test without per-file states leaves no stale file
     assert not (tmp_path / file_states.FILE_NAME).exists()
 
@@ -130,7 +133,12 @@ def test_saved_file_loads_with_weights_only_and_round_trips(tested, tmp_path):
 def test_unusable_files_are_reported_with_the_path(tmp_path):
     path = tmp_path / file_states.FILE_NAME
     torch.save({"format": 0}, path)
-    with pytest.raises(ValueError, match=f"{path}: expected a dict with format 1, got 0"):
+    with pytest.raises(ValueError, match=f"{path}: expected a dict with format 1 or 2, got 0"):
+        FileStates.load(path)
+    one = {"test/x": {"numerator": torch.ones(()), "denominator": torch.ones(())}}
+    torch.save({"format": 2, "metrics": {"test/x": {"kind": "ratio"}}, "files": {"a": one, "b": one},
+                "samples": [{"a": one}]}, path)
+    with pytest.raises(ValueError, match=r"samples\[0\]: expected the files of 'files' \(2\)"):
         FileStates.load(path)
     torch.save({"format": 1, "metrics": {"test/x": {"kind": "ratio"}}, "files": {"a": {"test/y": {}}}}, path)
     with pytest.raises(ValueError, match=r"files.a.test/y: expected tensors of a metric listed in metrics"):

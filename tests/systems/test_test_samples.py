@@ -1,5 +1,5 @@
 """A sampling system tested over K seeded samples per file: reproducible, mean/std of the per-sample evaluations,
-SampleDiversity, sample 0's per-file states; K = 1 as before; a deterministic system refuses K > 1."""
+SampleDiversity, every sample's per-file states; K = 1 as before; a deterministic system refuses K > 1."""
 import pytest
 import torch
 from test_file_states import FACE_NAMES, NAMES, STATS, Scorer, prediction, run_test, track
@@ -72,12 +72,19 @@ def test_logged_mean_std_and_sample_diversity_follow_from_the_seeded_samples(sam
         spread += float((x - x.mean(0)).abs().sum()) / K
         frames += x.shape[2]
     assert logged["test/SampleDiversity"] == pytest.approx(spread / frames, rel=1e-6)
-    # per-file states are sample 0's; the sample evaluations are gone after the test
-    sample0 = GestureEvaluation(STATS, FACE_NAMES, model.encoder)
-    for out, batch in zip(outputs[0], files):
-        sample0.update(out, batch)
-    assert model.test_file_states.values()["test/SRGR"] == pytest.approx(sample0.compute()["SRGR"], rel=1e-12)
-    assert set(model.evaluations) == {"test"}
+    # the per-file states hold every sample: all files give the logged means, one file the mean of its samples
+    states = model.test_file_states
+    assert len(states.samples) == K - 1 and all(set(s) == set(states.files) for s in states.samples)
+    for key, value in states.values().items():
+        assert value == pytest.approx(logged[key], rel=1e-6), key
+    last = list(states.files)[-1]
+    alone = []
+    for k in range(K):
+        evaluation = GestureEvaluation(STATS, FACE_NAMES, model.encoder)
+        evaluation.update(outputs[k][-1], files[-1])
+        alone.append(evaluation.compute()["SRGR"])
+    assert states.value("test/SRGR", [last]) == pytest.approx(sum(alone) / K, rel=1e-12)
+    assert set(model.evaluations) == {"test"}  # the sample evaluations are gone after the test
 
 
 def test_seeded_samples_reproduce_across_two_tests(sampled):

@@ -7,15 +7,14 @@ summed states. A run's resampled values are kept in ``<run>/test_bootstrap.pt`` 
 ``{"meta": {states_sha256, seed, resamples, files}, "values": {metric key: (resamples,) float64}}``) and reused
 while the states file, the seed, the number of resamples and the files are unchanged: an FGD value costs one
 ``sqrtm`` of a D x D matrix (D = 300; slower when fewer windows than D make it singular), so 2000 resamples cost
-minutes per run. A run tested over several samples per file (``--test_samples`` > 1: ``test/SampleDiversity`` is in
-its test_metrics.json) logs means over the samples but keeps sample 0's states, so it gets no bootstrap p (Welch
-over seeds still applies). The resampling runs with one BLAS thread: on a busy 2-core machine several threads per ``sqrtm``
+minutes per run. A run tested over K samples per file (``--test_samples K``) logs means over the samples and keeps
+every sample's states: a resample draws a file with all its samples, and the value is the mean over the samples of
+the metric on the drawn files (K Fréchet distances per resample). The resampling runs with one BLAS thread: on a busy 2-core machine several threads per ``sqrtm``
 were many times slower.
 """
 from __future__ import annotations
 
 import hashlib
-import json
 import math
 import time
 from dataclasses import dataclass
@@ -32,7 +31,6 @@ from hipkit.systems.file_states import FILE_NAME as STATES_FILE
 from hipkit.systems.file_states import FileStates
 
 CACHE_FILE = "test_bootstrap.pt"
-SAMPLED_KEY = "test/SampleDiversity"  # logged only by a test over several samples per file
 REPRODUCE_TOLERANCE = 1e-6  # relative: test_metrics.json holds float32 roundings of the float64 values
 
 
@@ -45,12 +43,9 @@ class _Run:
 
 def _load(folder: Path) -> _Run | str:
     """The run's per-file states, or why there are none."""
-    path, logged = folder / STATES_FILE, folder / "test_metrics.json"
+    path = folder / STATES_FILE
     if not path.is_file():
         return f"no {STATES_FILE} in {folder}"
-    if logged.is_file() and SAMPLED_KEY in json.loads(logged.read_text()):
-        return (f"{folder} was tested over several samples per file ({SAMPLED_KEY} logged): its values are means "
-                f"over the samples, its {STATES_FILE} sample 0's; run several seeds for Welch's t-test")
     try:
         states = FileStates.load(path)
     except ValueError as error:

@@ -67,9 +67,9 @@ class System(L.LightningModule):
     sample 0 is ``test_step``'s output, samples 1..K-1 are ``predict_step(batch)``, each scored by an evaluation of
     its own (``evaluations["test_sample<k>"]`` during the test). Logged: ``test/<metric>`` the mean over the K
     samples, ``test/<metric>_std`` their sample std (n - 1) and ``test/SampleDiversity`` (``SampleDiversity`` of the
-    K samples in the Diversity's representation). ``test_file_states`` are sample 0's, so they do not reproduce the
-    logged means: the ablation's one-run bootstrap gives no p then (Welch over seeds still does). With K = 1 the
-    test is a single unseeded pass, as for deterministic systems.
+    K samples in the Diversity's representation). ``test_file_states`` then hold every sample's states of every
+    file, and their values are the logged means (the ablation's one-run bootstrap resamples a file with all its
+    samples). With K = 1 the test is a single unseeded pass, as for deterministic systems.
     """
 
     stochastic: bool = False  # True: every forward draws new noise from torch's global RNG (the system samples)
@@ -87,6 +87,7 @@ class System(L.LightningModule):
         self.test_file_states: file_states.FileStates | None = None  # of the last test
         self._test_files: list[tuple[int, str]] | None = None  # (dataset index, file name) per test batch
         self._file_states: dict[tuple[int, str], dict] = {}
+        self._sample_file_states: list[dict[tuple[int, str], dict]] = []  # samples 1..K-1 of a sampled test
         self._sample_diversity: SampleDiversity | None = None  # during a test of K > 1 samples
 
     def stages(self) -> dict[str, L.LightningModule]:
@@ -173,14 +174,16 @@ class System(L.LightningModule):
     def on_load_checkpoint(self, checkpoint: dict) -> None:
         self.data_info = checkpoint.get("hipkit_data")
 
-    def _score(self, loop: str, outputs: dict, batch: dict, file: tuple[int, str] | None = None) -> None:
-        """Update the loop's evaluation; with ``file`` (dataset index, name) keep that file's own states too."""
+    def _score(self, loop: str, outputs: dict, batch: dict, file: tuple[int, str] | None = None,
+               kept: dict | None = None) -> None:
+        """Update the loop's evaluation; with ``file`` (dataset index, name) keep that file's own states too, in
+        ``kept`` (default: the test's, sample 0's)."""
         if self.evaluations is None or not isinstance(outputs, dict) or "pose" not in outputs:
             return
         if file is None:
             self.evaluations[loop].update(outputs, batch)
         else:
-            self._file_states[file] = self.evaluations[loop].update_file(outputs, batch)
+            (self._file_states if kept is None else kept)[file] = self.evaluations[loop].update_file(outputs, batch)
 
     def on_validation_batch_end(self, outputs, batch, batch_idx, dataloader_idx=0) -> None:
         self._score("val", outputs, batch)
@@ -204,6 +207,7 @@ class System(L.LightningModule):
     def on_test_epoch_start(self) -> None:
         self.check_test_samples()
         self._test_files, self._file_states = file_states.batch_files(self.trainer.test_dataloaders), {}
+        self._sample_file_states = [{} for _ in range(1, self.test_samples)] if self._sampling() else []
         self.test_file_states = None
         if self._sampling():
             for k in range(1, self.test_samples):
@@ -215,19 +219,21 @@ class System(L.LightningModule):
             self._seed_sample(batch_idx, 0)
 
     def on_test_batch_end(self, outputs, batch, batch_idx, dataloader_idx=0) -> None:
-        self._score("test", outputs, batch, None if self._test_files is None else self._test_files[batch_idx])
+        file = None if self._test_files is None else self._test_files[batch_idx]
+        self._score("test", outputs, batch, file)
         if self._sampling() and isinstance(outputs, dict) and "pose" in outputs:
-            self._score_samples(outputs, batch, batch_idx)
+            self._score_samples(outputs, batch, batch_idx, file)
 
-    def _score_samples(self, outputs: dict, batch: dict, batch_idx: int) -> None:
-        """Generate and score samples 1..K-1 of the batch (sample 0 = ``outputs``); update ``SampleDiversity``."""
+    def _score_samples(self, outputs: dict, batch: dict, batch_idx: int, file: tuple[int, str] | None) -> None:
+        """Generate and score samples 1..K-1 of the batch (sample 0 = ``outputs``; with ``file``, keep each
+        sample's states of it); update ``SampleDiversity``."""
         test = self.evaluations["test"]
         samples = [test.diversity_input(outputs, batch)]
         for k in range(1, self.test_samples):
             self._seed_sample(batch_idx, k)
             with torch.no_grad():
                 out = self.predict_step(batch)
-            self.evaluations[f"test_sample{k}"].update(out, batch)
+            self._score(f"test_sample{k}", out, batch, file, self._sample_file_states[k - 1])
             samples.append(test.diversity_input(out, batch))
         self._sample_diversity.update(torch.stack(samples))
 
@@ -260,8 +266,9 @@ class System(L.LightningModule):
     def on_test_epoch_end(self) -> None:
         if self._test_files is not None and self.evaluations is not None:
             files = file_states.gather(self._file_states)
-            self.test_file_states = file_states.FileStates.from_evaluation(self.evaluations["test"].metrics, files,
-                                                                           "test/") if files else None
+            samples = [file_states.gather(states) for states in self._sample_file_states]
+            self.test_file_states = file_states.FileStates.from_evaluation(
+                self.evaluations["test"].metrics, files, "test/", samples) if files else None
         if self._sampling():
             self._log_samples()
         else:
