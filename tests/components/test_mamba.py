@@ -94,3 +94,23 @@ def test_bad_sizes_raise():
         MambaStack(8, layers=0)
     with pytest.raises(ValueError, match="dt_min"):
         Mamba(8, dt_min=0.2)
+
+
+def test_mamba_equals_its_recurrence_step_by_step():
+    torch.manual_seed(0)
+    model = Mamba(6, d_state=3, d_conv=3).double()
+    h = torch.randn(2, 5, 6, dtype=torch.float64)
+    x, z = (h @ model.in_proj.weight.t()).chunk(2, dim=-1)  # (B, L, 12) each
+    w, bias = model.conv1d.weight[:, 0], model.conv1d.bias  # (12, 3)
+    A = -torch.exp(model.A_log)
+    state = torch.zeros(2, 12, 3, dtype=torch.float64)
+    out = []
+    for t in range(5):
+        window = [x[:, t - 2 + k] if t - 2 + k >= 0 else torch.zeros_like(x[:, 0]) for k in range(3)]
+        xt = F.silu(sum(w[:, k] * window[k] for k in range(3)) + bias)  # (B, 12)
+        dt_low, b, c = (xt @ model.x_proj.weight.t()).split([1, 3, 3], dim=-1)  # dt_rank ceil(6 / 16) = 1
+        dt = F.softplus(dt_low @ model.dt_proj.weight.t() + model.dt_proj.bias)  # (B, 12)
+        state = torch.exp(dt[..., None] * A) * state + (dt * xt)[..., None] * b[:, None, :]
+        y = ((state * c[:, None, :]).sum(-1) + model.D * xt) * F.silu(z[:, t])
+        out.append(y @ model.out_proj.weight.t())
+    torch.testing.assert_close(model(h), torch.stack(out, dim=1), rtol=1e-12, atol=1e-12)

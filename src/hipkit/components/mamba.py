@@ -80,8 +80,8 @@ class Mamba(nn.Module):
         dt, b, c = self.x_proj(x.transpose(1, 2)).split([self.dt_rank, self.d_state, self.d_state], dim=-1)
         dt = (dt @ self.dt_proj.weight.t()).transpose(1, 2)  # (B, d_inner, L); the bias enters as delta_bias
         y = scan.selective_scan(
-            x, dt, -torch.exp(self.A_log.float()), b.transpose(1, 2).contiguous(), c.transpose(1, 2).contiguous(),
-            self.D.float(), z=z, delta_bias=self.dt_proj.bias.float(), delta_softplus=True,
+            x, dt, -torch.exp(_fp32(self.A_log)), b.transpose(1, 2).contiguous(), c.transpose(1, 2).contiguous(),
+            _fp32(self.D), z=z, delta_bias=_fp32(self.dt_proj.bias), delta_softplus=True,
         )
         return self.out_proj(y.transpose(1, 2))
 
@@ -148,6 +148,11 @@ class MambaStack(nn.Module):
             x, residual = layer(x, residual)
         x = self.norm_f(x + residual)
         return x if self.out is None else self.out(x)
+
+
+def _fp32(p: torch.Tensor) -> torch.Tensor:
+    """At least float32 (the release keeps A, D and the dt bias in float32 for half-precision models)."""
+    return p.to(torch.promote_types(p.dtype, torch.float32))
 
 
 def _release_init(module: nn.Module, residuals: int) -> None:

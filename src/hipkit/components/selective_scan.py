@@ -16,7 +16,7 @@ arguments, same result up to float rounding).
 Formulation (measured on one CPU thread, B 64, N 16): a loop over L that updates the whole (B, D, N) state per step
 (one fused multiply-add, time-major contiguous slices) and reads y_t at once, in an autograd Function whose backward
 is the reverse-time scan g_t = dL/dx_t + exp(delta_{t+1} A) g_{t+1}; no (B, D, L, N) tensor is built except the
-states kept for the backward, and no autograd graph per step. ``benchmarks/bench_selective_scan.py``: 1.6-1.9x
+states kept for the backward, and no autograd graph per step. ``benchmarks/bench_selective_scan.py``: 1.6-2.2x
 the naive step-by-step loop forward (D 256..1536, L 34 and 300), 2.3x (L 34) and 7.6x (L 300) forward + backward
 at D 256. A chunked log-space formulation (cumulative sums of delta A within chunks of 16 steps, a loop over chunks,
 autograd) was 4x (L 34) to 18x (L 300) slower than the loop forward + backward at D 256, and its exp(-cumsum)
