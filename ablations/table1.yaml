@@ -3,6 +3,8 @@
 # Run: hipkit ablate --plan ablations/table1.yaml  (results in runs/table1/results.md)
 # Each baseline is hipkit's compact re-implementation trained on the same data (fidelity notes in each system's
 # docstring); the paper does not say whether its baseline numbers were retrained or quoted.
+# A2G, TalkSHOW and DiffSHEG sample: each is scored over 3 seeded samples per test file (--test_samples 3:
+# mean over the samples; the paired bootstrap draws a file with all its samples).
 title: "Table 1: baselines and HIP on BEAT"
 metrics:
   - {name: FGD, key: test/FGD, better: lower}
@@ -26,6 +28,7 @@ variants:
     paper: {FGD: 183.2, SRGR: 0.208, Diversity: 13.05, BeatAlign: 0.730}
   - name: a2g
     configs: [../recipes/a2g.yaml]
+    set: {test_samples: 3}
     labels: {Inputs: audio}
     paper: {FGD: 125.8, SRGR: 0.192, Diversity: 10.52, BeatAlign: 0.767}
   - name: camn
@@ -34,10 +37,12 @@ variants:
     paper: {FGD: 91.3, SRGR: 0.259, Diversity: 12.86, BeatAlign: 0.779}
   - name: talkshow
     configs: [../recipes/talkshow.yaml]
+    set: {test_samples: 3}
     labels: {Inputs: audio}
     paper: {FGD: 106.4, SRGR: 0.271, Diversity: 11.92, BeatAlign: 0.774}
   - name: diffsheg
     configs: [../recipes/diffsheg.yaml]
+    set: {test_samples: 3}
     labels: {Inputs: audio}
     paper: {FGD: 85.2, SRGR: 0.275, Diversity: 11.35, BeatAlign: 0.791}
   - name: hip

@@ -1,5 +1,7 @@
 # Tab. 3 of the HIP paper: face animation on BEAT (LAD, FAD of the generated blendshapes).
 # Run: hipkit ablate --plan ablations/table3.yaml  (results in runs/table3/results.md)
+# TalkSHOW and DiffSHEG sample: scored over 3 seeded samples per test file, as in table1.yaml (whose runs
+# these rows reuse when both plans share a runs folder).
 title: "Table 3: face animation on BEAT"
 metrics:
   - {name: LAD, key: test/LAD, better: lower}
@@ -11,9 +13,11 @@ variants:
     paper: {LAD: 0.072, FAD: 0.714}
   - name: talkshow
     configs: [../recipes/talkshow.yaml]
+    set: {test_samples: 3}
     paper: {LAD: 0.046, FAD: 0.530}
   - name: diffsheg
     configs: [../recipes/diffsheg.yaml]
+    set: {test_samples: 3}
     paper: {LAD: 0.043, FAD: 0.412}
   - name: hip
     configs: [../recipes/hip_full.yaml]
