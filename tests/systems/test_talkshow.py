@@ -166,3 +166,40 @@ def test_talkshow_recipe_fits_two_steps_and_tests(tmp_path):
     sf.write(speech, 0.3 * np.sin(2 * np.pi * 180 * np.arange(2 * 16000) / 16000), 16000)
     written = generate(run / "checkpoints" / "last.ckpt", speech, tmp_path / "out", video=False)
     assert "bvh" in written and written["bvh"].is_file()
+
+
+def test_talkshows_face_reads_a_local_wav2vec2_checkpoints_features(tmp_path):
+    pytest.importorskip("transformers")
+    import json
+    import os
+
+    from shrink import tiny_args
+    from tiny_wav2vec2 import save_tiny_wav2vec2
+
+    from hipkit.audio.wav2vec2 import Wav2Vec2Features
+    from hipkit.lightning_cli import HipkitCLI
+
+    checkpoint = save_tiny_wav2vec2(tmp_path / "w2v", conv_stride=(5, 64))  # 50 frames a second, as the base model
+    encoder = {"class_path": "Wav2Vec2Features", "init_args": {"model_dir": str(checkpoint)}}
+    recipe = Path(__file__).resolve().parents[2] / "recipes" / "talkshow.yaml"
+    small = "{layout: beat, hidden: 16, code_dim: 8, codes: 16"
+    cli = HipkitCLI(args=["fit", "--config", str(recipe), *tiny_args(tmp_path), "--trainer.limit_val_batches", "0",
+                          "--trainer.limit_test_batches", "1",
+                          "--stages", "{fgd: {max_epochs: 1}, body_vq: {max_epochs: 1}, hand_vq: {max_epochs: 1}}",
+                          "--model.init_args.body_vq.init_args", small + ", group: body}",
+                          "--model.init_args.hand_vq.init_args", small + ", group: hands}",
+                          "--model.init_args.prior_layers", "2", "--model.init_args.prior_width", "8",
+                          "--data.init_args.audio_encoder", json.dumps(encoder), "--model.init_args.audio_dim", "32",
+                          "--model.init_args.fgd", "null"])
+    assert type(cli.datamodule.audio_encoder) is Wav2Vec2Features and cli.trainer.global_step == 2
+    metrics = json.loads((Path(os.environ["HIPKIT_RUNS"]) / "talkshow" / "test_metrics.json").read_text())
+    assert metrics["test/face"] == metrics["test/face"]  # tested, no NaN
+    batch = next(iter(cli.datamodule.train_dataloader()))
+    audio, speaker = batch["audio_features"][:2], batch["speaker"][:1].expand(2)
+    assert audio.shape[-1] == 32 and not torch.allclose(audio[0], audio[1])
+    model = cli.model.eval()
+    with torch.no_grad():
+        face = model.face(audio, speaker)
+        assert not torch.allclose(face[0], face[1], atol=1e-4)  # different audio, same speaker -> different face
+        same = model.face(audio[:1].expand(2, -1, -1), speaker)
+    torch.testing.assert_close(same[0], same[1])
