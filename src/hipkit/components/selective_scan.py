@@ -21,6 +21,8 @@ the naive step-by-step loop forward (D 256..1536, L 34 and 300), 2.3x (L 34) and
 at D 256. A chunked log-space formulation (cumulative sums of delta A within chunks of 16 steps, a loop over chunks,
 autograd) was 4x (L 34) to 18x (L 300) slower than the loop forward + backward at D 256, and its exp(-cumsum)
 overflows once the decay within a chunk passes ~88 in float32; the loop has no such limit.
+Keeping the per-step work in cache matters: the same loop with the (L, B, D, N) decays and dL/dx_t built in bulk
+(one addcmul per step, reductions after the loop) was 3x slower forward + backward (D 128 and 256, L 64 and 300).
 
 Deviations from ``selective_scan_ref``: it computes in float32 whatever the input (float64 inputs lose precision);
 here the compute dtype is float32 or u's dtype if wider (float64 stays float64). Complex A (S4D-Lin) is not
