@@ -3,7 +3,7 @@
 # The paper prints FGD and BC x10 (PantoMatrix #110), so the scales below put ours on its printing scale.
 # Run: hipkit ablate --plan ablations/table2.yaml  (results in runs/table2/results.md)
 # Each system is hipkit's re-implementation at a CPU size (fidelity notes in each system's docstring), trained on the
-# same data under the same 40-epoch gesture budget. ProbTalk samples: it is scored over 3 seeded samples per test
+# same data under the same 40-epoch gesture budget; EMAGE and MambaTalk share EMAGE's five part stages (trained once). ProbTalk samples: it is scored over 3 seeded samples per test
 # file (--test_samples 3: mean over the samples; the paired bootstrap draws a file with all its samples).
 title: "Table 2: HIP and the BEAT2 systems"
 metrics:
@@ -20,7 +20,7 @@ variants:
     configs: [../recipes/emage.yaml]
     paper: {FGD: 5.512, Diversity: 13.06, BeatAlign: 7.724}
   - name: mambatalk
-    not_built: "MambaTalk is not a hipkit plugin yet"
+    configs: [../recipes/mambatalk.yaml]
     paper: {FGD: 5.366, Diversity: 13.05, BeatAlign: 7.812}
   - name: hip
     configs: [../recipes/hip_beat2.yaml]

@@ -14,7 +14,8 @@
 # PQ-VAE.
 # CPU size here: PQ-VAE hidden 128, 4 groups x 128 codes x 16 channels; transformer and refiner width 64, 2 layers,
 # 4 heads; encoders 64 (0.56 M trainable + 0.66 M in the PQ-VAE); 40 epochs for the PQ-VAE and the system (the
-# gesture-stage budget of the tables), batch 64 of the data's 64-frame windows; sampling windows 64, overlap 16.
+# gesture-stage budget of the tables), batch 64 of the data's 64-frame windows; sampling windows 64, overlap 16, and
+# training contexts of 16 frames (= overlap).
 # Data and FGD encoder as recipes/hip_beat2.yaml.
 seed_everything: 0
 trainer:
@@ -37,6 +38,7 @@ model:
     refiner_layers: 2
     window: 64
     overlap: 16
+    context_frames: 16   # = overlap, as the release's 30 / 30: training contexts as long as sampling's seeds
     pq_vae:
       class_path: PQVAE1D
       init_args: {layout: beat2, hidden: 128, code_dim: 64, codes: 128, groups: 4, downsample: 8, face_dim: 100}
