@@ -24,14 +24,19 @@ def test_causal_conv_is_the_left_padded_sum():
 def test_the_fused_conv_runs_only_on_its_devices(monkeypatch):
     conv = torch.nn.Conv1d(3, 3, 4, groups=3)
     calls = []
-    monkeypatch.setattr(mamba_module, "fused_causal_conv1d", lambda x, w, b, activation: calls.append((w, activation)) or x)
+    def fake_kernel(x, w, b, activation):
+        calls.append((w, activation))
+        return x
+
+    monkeypatch.setattr(mamba_module, "fused_causal_conv1d", fake_kernel)
     x = torch.randn(1, 3, 5)
     assert not torch.equal(causal_conv_silu(x, conv), x) and not calls
     monkeypatch.setattr(scan_module, "KERNEL_DEVICES", ("cpu",))
     assert causal_conv_silu(x, conv) is x and calls[0][0].shape == (3, 4) and calls[0][1] == "silu"
 
 
-@pytest.mark.parametrize("model", [lambda: Mamba(8, d_state=4), lambda: MambaStack(8, layers=2, d_intermediate=16, out_dim=5)])
+@pytest.mark.parametrize("model", [lambda: Mamba(8, d_state=4),
+                                   lambda: MambaStack(8, layers=2, d_intermediate=16, out_dim=5)])
 def test_causal_and_finite_gradients(model):
     torch.manual_seed(0)
     model = model()
@@ -69,7 +74,8 @@ def test_release_init():
     for linear in (model.out, model.attention.layers[0].linear1, model.attention.layers[0].self_attn.out_proj):
         assert torch.equal(linear.bias, torch.zeros_like(linear.bias))
     # out_proj / fc2: kaiming-uniform bound 1 / sqrt(fan_in), divided by sqrt(2 layers x 2 residuals)
-    for w in (mixer.out_proj.weight, model.layers[1].mlp.fc2.weight, model.attention.layers[0].self_attn.out_proj.weight):
+    attention = model.attention.layers[0].self_attn
+    for w in (mixer.out_proj.weight, model.layers[1].mlp.fc2.weight, attention.out_proj.weight):
         bound = 1 / math.sqrt(w.shape[1]) / 2
         assert w.abs().max() <= bound and w.abs().max() > 0.9 * bound
 

@@ -42,7 +42,8 @@ def random_inputs(seed=0, batch=2, dim=4, n=3, length=7, bc="variable", groups=2
     r = lambda *s: torch.randn(*s, generator=g, dtype=torch.float64)
     shape = {"fixed": (dim, n), "variable": (batch, n, length), "grouped": (batch, groups, n, length)}[bc]
     return dict(
-        u=r(batch, dim, length), delta=r(batch, dim, length), A=-torch.rand(dim, n, generator=g, dtype=torch.float64) * 2,
+        u=r(batch, dim, length), delta=r(batch, dim, length),
+        A=-torch.rand(dim, n, generator=g, dtype=torch.float64) * 2,
         B=r(*shape), C=r(*shape), D=r(dim), z=r(batch, dim, length), delta_bias=r(dim) * 0.1,
     )
 
@@ -69,7 +70,8 @@ def test_float32_inputs_keep_their_dtype_and_match_float64():
     inputs = random_inputs(seed=3, bc="variable")
     out32 = selective_scan_torch(**{k: v.float() for k, v in inputs.items()}, delta_softplus=True)
     assert out32.dtype == torch.float32
-    torch.testing.assert_close(out32.double(), selective_scan_torch(**inputs, delta_softplus=True), rtol=1e-4, atol=1e-5)
+    out64 = selective_scan_torch(**inputs, delta_softplus=True)
+    torch.testing.assert_close(out32.double(), out64, rtol=1e-4, atol=1e-5)
 
 
 def test_bad_shapes_name_the_field():

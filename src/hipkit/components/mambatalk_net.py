@@ -50,7 +50,8 @@ def encoder(hidden: int, heads: int) -> nn.TransformerEncoder:
 
 
 class GlobalScan(nn.Module):
-    """Masked pose, body speaker (B, T, hidden), fused face (B, T, audio_f) -> global motion, features (B, T, hidden)."""
+    """Masked pose, body speaker (B, T, hidden), fused face (B, T, audio_f) -> global motion, features (B, T, hidden).
+    """
 
     def __init__(self, pose_dim: int, hidden: int, heads: int, audio_f: int, motion_f: int, motion_layers: int,
                  period: int) -> None:

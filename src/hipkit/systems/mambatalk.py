@@ -76,11 +76,11 @@ class MambaTalk(EMAGE):
         fgd: FGDEncoder | None = None,
         metrics_mode: Literal["official", "corrected"] = "official",
     ) -> None:
-        # BaselineSystem's __init__ (EMAGE's would build its transformer); Lightning's save_hyperparameters finds
-        # the init arguments through the __class__ cell that a zero-argument super() would have created
+        # BaselineSystem's __init__ (EMAGE's would build its transformer). Lightning's save_hyperparameters reads
+        # the init arguments through the __class__ cell, which a zero-argument super() would create: name it.
+        __class__  # noqa: B018
         super(EMAGE, self).__init__(gradient_clip=gradient_clip, optimizer=optimizer, fgd=fgd,
                                     metrics_mode=metrics_mode, layout=face_vq.layout.name)
-        assert __class__ is MambaTalk
         self.save_hyperparameters(ignore=["face_vq", "upper_vq", "hands_vq", "lower_vq", "global_motion", "fgd",
                                           "optimizer"])
         if not 0 <= pre_frames < pose_length or mask_epochs < 1:
