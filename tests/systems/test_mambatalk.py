@@ -7,7 +7,7 @@ from baseline_batch import A, F, V, layout_batch, train_steps
 from hipkit.components.global_motion import GlobalMotion
 from hipkit.components.mambatalk_net import MambaTalkNet
 from hipkit.components.vqvae import VQVAE1D
-from hipkit.systems.emage import EMAGE
+from hipkit.systems.emage import PartCodeTrainer
 from hipkit.systems.mambatalk import MambaTalk
 
 VQ = dict(hidden=16, code_dim=8, codes=16, downsample=1, residual_layers=1)
@@ -25,7 +25,7 @@ def make_mambatalk(seed=0, **kwargs):
 
 def test_shapes_losses_frozen_stages_and_the_network():
     model, batch = make_mambatalk(), layout_batch("beat2", t=16)
-    assert isinstance(model, EMAGE) and type(model.mage) is MambaTalkNet and not MambaTalk.stochastic
+    assert isinstance(model, PartCodeTrainer) and type(model.mage) is MambaTalkNet and not MambaTalk.stochastic
     model.train()
     out = model(batch)
     assert set(out) == {"targets", "full", "self", "word"}

@@ -78,16 +78,16 @@ def seed_mask(shape: torch.Size, pre_frames: int, device: torch.device) -> torch
     return mask
 
 
-class EMAGE(BaselineSystem):
-    """EMAGE's MAGE transformer over five frozen part stages; ``predict_step`` -> {"pose", "face"}.
+class PartCodeTrainer(BaselineSystem):
+    """EMAGE's trainer (``emage_trainer.py``: the three passes, the losses, the windowed inference; module docstring)
+    around a network over the codes of the five frozen part stages: EMAGE's MAGE transformer, or MambaTalk's scans
+    (``hipkit.systems.mambatalk``). Subclasses build the network and save their own hyperparameters.
 
     Args:
-        face_vq, upper_vq, hands_vq, lower_vq, global_motion: the stages (``hipkit.components.emage_parts``).
+        parts: the five stages (``EmageParts``).
+        network: ``(audio (B, T, A), words (B, T), speaker (B,), pose (B, T, D), mask (B, T, D)[, use_word])`` ->
+            {"latent": {part: (B, T, C)}, "logits": {part: (B, T, codes)}}.
         audio_dim: audio feature width of the DataModule.
-        vocab_size: word vocabulary of the DataModule.
-        speakers: speaker embeddings (the release: 25).
-        hidden, heads, audio_f, motion_f, word_dim, face_layers, word_layers, self_layers, part_layers,
-            motion_layers: ``MAGETransformer``'s sizes (module docstring: the official ones are its defaults).
         pose_length: the window (and the positional period) of training and inference (64).
         pre_frames: seed frames of full generation (4).
         mask_epochs: epochs over which the mask ratio grows from 0.05 to 1 (the release's ``epochs``).
@@ -98,50 +98,19 @@ class EMAGE(BaselineSystem):
 
     stochastic = False  # argmax / nearest codes: the same output every call
 
-    def __init__(
-        self,
-        face_vq: VQVAE1D,
-        upper_vq: VQVAE1D,
-        hands_vq: VQVAE1D,
-        lower_vq: VQVAE1D,
-        global_motion: GlobalMotion,
-        audio_dim: int,
-        vocab_size: int,
-        speakers: int = 25,
-        hidden: int = 768,
-        heads: int = 4,
-        audio_f: int = 256,
-        motion_f: int = 256,
-        word_dim: int = 300,
-        face_layers: int = 4,
-        word_layers: int = 8,
-        self_layers: int = 1,
-        part_layers: int = 1,
-        motion_layers: int = 3,
-        pose_length: int = 64,
-        pre_frames: int = 4,
-        mask_epochs: int = 400,
-        latent_weight: float = 3.0,
-        face_code_weight: float = 0.0,
-        gradient_clip: float | None = 0.99,
-        optimizer: OptimizerCallable = torch.optim.Adam,
-        fgd: FGDEncoder | None = None,
-        metrics_mode: Literal["official", "corrected"] = "official",
-    ) -> None:
+    def __init__(self, parts: EmageParts, network: torch.nn.Module, audio_dim: int, pose_length: int,
+                 pre_frames: int, mask_epochs: int, latent_weight: float, face_code_weight: float,
+                 gradient_clip: float | None, optimizer: OptimizerCallable, fgd: FGDEncoder | None,
+                 metrics_mode: Literal["official", "corrected"]) -> None:
         super().__init__(gradient_clip=gradient_clip, optimizer=optimizer, fgd=fgd, metrics_mode=metrics_mode,
-                         layout=face_vq.layout.name)
-        self.save_hyperparameters(ignore=["face_vq", "upper_vq", "hands_vq", "lower_vq", "global_motion", "fgd",
-                                          "optimizer"])
+                         layout=parts.layout.name)
         if not 0 <= pre_frames < pose_length or mask_epochs < 1:
-            raise ValueError(f"EMAGE needs 0 <= pre_frames < pose_length and mask_epochs >= 1, got pre_frames="
-                             f"{pre_frames}, pose_length={pose_length}, mask_epochs={mask_epochs}")
-        self.parts = EmageParts(face_vq, upper_vq, hands_vq, lower_vq, global_motion)
+            raise ValueError(f"{type(self).__name__} needs 0 <= pre_frames < pose_length and mask_epochs >= 1, got "
+                             f"pre_frames={pre_frames}, pose_length={pose_length}, mask_epochs={mask_epochs}")
+        self.parts, self.mage = parts, network
         self.audio_dim, self.pose_length, self.pre_frames = audio_dim, pose_length, pre_frames
         self.mask_epochs = mask_epochs
         self.latent_weight, self.face_code_weight = latent_weight, face_code_weight
-        self.mage = MAGETransformer(self.layout.dim, audio_dim, vocab_size, speakers, self.parts.code_dim,
-                                    self.parts.codes, hidden, heads, audio_f, motion_f, word_dim, face_layers,
-                                    word_layers, self_layers, part_layers, motion_layers, pose_length)
         self.freeze_stages()
 
     def stages(self) -> dict[str, torch.nn.Module]:
@@ -215,3 +184,61 @@ class EMAGE(BaselineSystem):
             terms[f"code_{name}"] = torch.as_tensor(code, device=batch["pose"].device)
         terms["loss"] = sum(terms.values())
         return terms
+
+
+class EMAGE(PartCodeTrainer):
+    """EMAGE's MAGE transformer over five frozen part stages; ``predict_step`` -> {"pose", "face"}.
+
+    Args:
+        face_vq, upper_vq, hands_vq, lower_vq, global_motion: the stages (``hipkit.components.emage_parts``).
+        audio_dim: audio feature width of the DataModule.
+        vocab_size: word vocabulary of the DataModule.
+        speakers: speaker embeddings (the release: 25).
+        hidden, heads, audio_f, motion_f, word_dim, face_layers, word_layers, self_layers, part_layers,
+            motion_layers: ``MAGETransformer``'s sizes (module docstring: the official ones are its defaults).
+        pose_length: the window (and the positional period) of training and inference (64).
+        pre_frames: seed frames of full generation (4).
+        mask_epochs: epochs over which the mask ratio grows from 0.05 to 1 (the release's ``epochs``).
+        latent_weight: weight of each part's latent MSE (3).
+        face_code_weight: weight of the face cross-entropy in the full-generation pass (0); 0 also decodes the face
+            from its latent's nearest code.
+    """
+
+    def __init__(
+        self,
+        face_vq: VQVAE1D,
+        upper_vq: VQVAE1D,
+        hands_vq: VQVAE1D,
+        lower_vq: VQVAE1D,
+        global_motion: GlobalMotion,
+        audio_dim: int,
+        vocab_size: int,
+        speakers: int = 25,
+        hidden: int = 768,
+        heads: int = 4,
+        audio_f: int = 256,
+        motion_f: int = 256,
+        word_dim: int = 300,
+        face_layers: int = 4,
+        word_layers: int = 8,
+        self_layers: int = 1,
+        part_layers: int = 1,
+        motion_layers: int = 3,
+        pose_length: int = 64,
+        pre_frames: int = 4,
+        mask_epochs: int = 400,
+        latent_weight: float = 3.0,
+        face_code_weight: float = 0.0,
+        gradient_clip: float | None = 0.99,
+        optimizer: OptimizerCallable = torch.optim.Adam,
+        fgd: FGDEncoder | None = None,
+        metrics_mode: Literal["official", "corrected"] = "official",
+    ) -> None:
+        parts = EmageParts(face_vq, upper_vq, hands_vq, lower_vq, global_motion)
+        network = MAGETransformer(parts.layout.dim, audio_dim, vocab_size, speakers, parts.code_dim, parts.codes,
+                                  hidden, heads, audio_f, motion_f, word_dim, face_layers, word_layers, self_layers,
+                                  part_layers, motion_layers, pose_length)
+        super().__init__(parts, network, audio_dim, pose_length, pre_frames, mask_epochs, latent_weight,
+                         face_code_weight, gradient_clip, optimizer, fgd, metrics_mode)
+        self.save_hyperparameters(ignore=["face_vq", "upper_vq", "hands_vq", "lower_vq", "global_motion", "fgd",
+                                          "optimizer"])

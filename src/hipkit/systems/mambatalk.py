@@ -4,11 +4,11 @@ as a hipkit system after its official release (kkakkkka/MambaTalk: ``configs/mam
 
 MambaTalk keeps EMAGE's stages, training and inference (its trainer is EMAGE's ``_g_training`` / ``_g_test``) and
 replaces the MAGE transformer by global and local Mamba scans (``hipkit.components.mambatalk_net``). So this system
-is ``hipkit.systems.emage.EMAGE`` (read its docstring: the five frozen part stages ``face_vq, upper_vq, hands_vq,
-lower_vq, global_motion``; three passes per step: full generation with 4 seed frames, masked gestures without and
-with words, mask ratio 0.05 -> 1 over ``mask_epochs``; latent MSE x ``latent_weight`` + code cross-entropy, the
-face's off in the full pass; deterministic windowed inference from argmax codes, the face's nearest code) with
-``MambaTalkNet`` as its network (the attribute ``mage``, which EMAGE's methods call).
+is ``hipkit.systems.emage.PartCodeTrainer``, EMAGE's trainer (read that module's docstring: the five frozen part
+stages ``face_vq, upper_vq, hands_vq, lower_vq, global_motion``; three passes per step: full generation with 4 seed
+frames, masked gestures without and with words, mask ratio 0.05 -> 1 over ``mask_epochs``; latent MSE x
+``latent_weight`` + code cross-entropy, the face's off in the full pass; deterministic windowed inference from
+argmax codes, the face's nearest code) with ``MambaTalkNet`` as its network.
 
 Release settings (``configs/mambatalk.yaml``, ``utils/config.py``): hidden 768, audio_f 512, motion_f 256, 256 codes,
 pose_length 64, pre_frames 4, batch 64, Adam lr 5e-4 (``lr_base``) betas (0.5, 0.999), gradient norm 0.99, 200
@@ -33,10 +33,10 @@ from hipkit.components.global_motion import GlobalMotion
 from hipkit.components.mambatalk_net import MambaTalkNet
 from hipkit.components.vqvae import VQVAE1D
 from hipkit.systems.base import FGDEncoder
-from hipkit.systems.emage import EMAGE
+from hipkit.systems.emage import PartCodeTrainer
 
 
-class MambaTalk(EMAGE):
+class MambaTalk(PartCodeTrainer):
     """EMAGE's system with MambaTalk's network; ``predict_step`` -> {"pose", "face"}.
 
     Args:
@@ -76,21 +76,11 @@ class MambaTalk(EMAGE):
         fgd: FGDEncoder | None = None,
         metrics_mode: Literal["official", "corrected"] = "official",
     ) -> None:
-        # BaselineSystem's __init__ (EMAGE's would build its transformer). Lightning's save_hyperparameters reads
-        # the init arguments through the __class__ cell, which a zero-argument super() would create: name it.
-        __class__  # noqa: B018
-        super(EMAGE, self).__init__(gradient_clip=gradient_clip, optimizer=optimizer, fgd=fgd,
-                                    metrics_mode=metrics_mode, layout=face_vq.layout.name)
+        parts = EmageParts(face_vq, upper_vq, hands_vq, lower_vq, global_motion)
+        network = MambaTalkNet(parts.layout.dim, audio_dim, vocab_size, speakers, parts.code_dim, parts.codes,
+                               hidden, heads, audio_f, motion_f, word_dim, face_layers, word_layers, motion_layers,
+                               part_heads, pose_length)
+        super().__init__(parts, network, audio_dim, pose_length, pre_frames, mask_epochs, latent_weight,
+                         face_code_weight, gradient_clip, optimizer, fgd, metrics_mode)
         self.save_hyperparameters(ignore=["face_vq", "upper_vq", "hands_vq", "lower_vq", "global_motion", "fgd",
                                           "optimizer"])
-        if not 0 <= pre_frames < pose_length or mask_epochs < 1:
-            raise ValueError(f"MambaTalk needs 0 <= pre_frames < pose_length and mask_epochs >= 1, got pre_frames="
-                             f"{pre_frames}, pose_length={pose_length}, mask_epochs={mask_epochs}")
-        self.parts = EmageParts(face_vq, upper_vq, hands_vq, lower_vq, global_motion)
-        self.audio_dim, self.pose_length, self.pre_frames = audio_dim, pose_length, pre_frames
-        self.mask_epochs = mask_epochs
-        self.latent_weight, self.face_code_weight = latent_weight, face_code_weight
-        self.mage = MambaTalkNet(self.layout.dim, audio_dim, vocab_size, speakers, self.parts.code_dim,
-                                 self.parts.codes, hidden, heads, audio_f, motion_f, word_dim, face_layers,
-                                 word_layers, motion_layers, part_heads, pose_length)
-        self.freeze_stages()
