@@ -5,7 +5,8 @@ import pytest
 import torch
 from baseline_batch import POSE_WIDTH, A, F, layout_batch, recipe_cli, train_steps
 
-from hipkit.systems.talkshow import TalkSHOW, WindowVQVAE1D
+from hipkit.components.vqvae import WindowVQVAE1D
+from hipkit.systems.talkshow import TalkSHOW
 
 BODY = {"beat": "body", "beat2": ["upper", "lower", "jaw", "eyes", "translation"]}
 VQ = dict(hidden=16, code_dim=8, codes=16)

@@ -31,7 +31,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from hipkit.systems.diffsheg import sequence_positions
+from hipkit.components.positional import sequence_positions
 
 
 def mask_count(ratio: torch.Tensor, tokens: int) -> torch.Tensor:

@@ -131,6 +131,17 @@ def residual_stack(width: int, layers: int) -> nn.Sequential:
     return nn.Sequential(*[TemporalBlock(width, width, 3, 2**i, 0.0) for i in range(layers)])
 
 
+def downsampling_layers(hidden: int, downsample: int, residual_layers: int) -> list[nn.Module]:
+    """Per halving, [residual stack, Conv1d k4 stride 2 doubling the width, LeakyReLU 0.2]: (B, hidden / f, T) ->
+    (B, hidden, T / f) for f = ``downsample`` (a power of 2 dividing ``hidden``), as a list to put in a Sequential."""
+    halvings = int(math.log2(downsample))
+    widths = [hidden // 2 ** (halvings - i) for i in range(halvings + 1)]  # hidden / f ... hidden
+    layers: list[nn.Module] = []
+    for a, b in zip(widths[:-1], widths[1:]):
+        layers += [residual_stack(a, residual_layers), nn.Conv1d(a, b, 4, stride=2, padding=1), nn.LeakyReLU(0.2)]
+    return layers
+
+
 def code_frames(frames: int, downsample: int, owner: str) -> int:
     """The longest multiple of ``downsample`` up to ``frames`` (the frames whole codes cover); ValueError naming
     ``owner`` when there is none."""
@@ -168,11 +179,9 @@ class VQVAE1D(Component):
         self.dim, self.downsample = len(columns) + face_dim, downsample
         self.velocity_weight, self.lr = velocity_weight, lr
         widths = [hidden // 2 ** (halvings - i) for i in range(halvings + 1)]  # hidden / f ... hidden
-        encoder: list[nn.Module] = [nn.Conv1d(self.dim, widths[0], 3, padding=1)]
-        for a, b in zip(widths[:-1], widths[1:]):
-            encoder += [residual_stack(a, residual_layers), nn.Conv1d(a, b, 4, stride=2, padding=1),
-                        nn.LeakyReLU(0.2)]
-        self.encoder = nn.Sequential(*encoder, residual_stack(hidden, residual_layers), nn.Conv1d(hidden, code_dim, 1))
+        self.encoder = nn.Sequential(nn.Conv1d(self.dim, widths[0], 3, padding=1),
+                                     *downsampling_layers(hidden, downsample, residual_layers),
+                                     residual_stack(hidden, residual_layers), nn.Conv1d(hidden, code_dim, 1))
         decoder: list[nn.Module] = [nn.Conv1d(code_dim, hidden, 1), residual_stack(hidden, residual_layers)]
         for a, b in zip(widths[:0:-1], widths[-2::-1]):
             decoder += [nn.Upsample(scale_factor=2, mode="nearest"), nn.Conv1d(a, b, 3, padding=1), nn.LeakyReLU(0.2),
@@ -249,3 +258,12 @@ class VQVAE1D(Component):
 
     def configure_optimizers(self) -> torch.optim.Optimizer:
         return torch.optim.Adam(self.parameters(), lr=self.lr)
+
+
+class WindowVQVAE1D(VQVAE1D):
+    """``VQVAE1D`` that trains on windows of any length: each batch's clips are cropped to their first
+    floor(T / downsample) x downsample frames (BEAT's 34-frame windows -> 32)."""
+
+    def _step(self, batch: dict[str, torch.Tensor], stage: str) -> torch.Tensor:
+        frames = code_frames(batch["pose"].shape[1], self.downsample, type(self).__name__)
+        return super()._step({**batch, "pose": batch["pose"][:, :frames]}, stage)

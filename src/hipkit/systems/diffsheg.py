@@ -60,6 +60,7 @@ from torch.nn import functional as F
 
 from hipkit.components.diffusion import GaussianDiffusion, repaint_path
 from hipkit.components.face import audio_features
+from hipkit.components.positional import sequence_positions
 from hipkit.systems.base import FGDEncoder
 from hipkit.systems.baseline import Batch, BaselineSystem
 
@@ -70,15 +71,6 @@ def sinusoid(positions: torch.Tensor, dim: int) -> torch.Tensor:
     freqs = torch.exp(-math.log(10000.0) * torch.arange(half, device=positions.device) / half)
     args = positions[:, None].float() * freqs[None]
     return F.pad(torch.cat([torch.cos(args), torch.sin(args)], dim=-1), (0, dim % 2))
-
-
-def sequence_positions(frames: int, dim: int, device: torch.device) -> torch.Tensor:
-    """(frames, dim) interleaved sin/cos positional encoding (the release's ``pe_sinu``)."""
-    position = torch.arange(frames, device=device, dtype=torch.float32)[:, None]
-    div = torch.exp(torch.arange(0, dim, 2, device=device).float() * (-math.log(10000.0) / dim))
-    pe = torch.zeros(frames, dim, device=device)
-    pe[:, 0::2], pe[:, 1::2] = torch.sin(position * div), torch.cos(position * div)[:, : dim // 2]
-    return pe
 
 
 class Stylization(nn.Module):

@@ -53,14 +53,14 @@ from lightning.pytorch.cli import OptimizerCallable
 from torch import nn
 from torch.nn import functional as F
 
+from hipkit.components.code_rate_encoder import AudioCodeEncoder
 from hipkit.components.face import audio_features
 from hipkit.components.masked_code_transformer import MaskedCodeTransformer
+from hipkit.components.positional import sequence_positions
 from hipkit.components.pq_vae import PQVAE1D
 from hipkit.components.vqvae import code_frames
 from hipkit.systems.base import FGDEncoder
 from hipkit.systems.baseline import Batch, BaselineSystem
-from hipkit.systems.diffsheg import sequence_positions
-from hipkit.systems.talkshow import AudioCodeEncoder
 
 
 class ProbTalkRefiner(nn.Module):

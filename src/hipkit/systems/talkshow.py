@@ -35,7 +35,6 @@ Guessed: the face loss (MSE on the normalised face; the release's face loss term
 """
 from __future__ import annotations
 
-import math
 from typing import Literal
 
 import torch
@@ -44,35 +43,11 @@ from torch import nn
 from torch.nn import functional as F
 
 from hipkit.components.code_prior import CodePrior
+from hipkit.components.code_rate_encoder import AudioCodeEncoder
 from hipkit.components.face import audio_features
 from hipkit.components.vqvae import VQVAE1D, code_frames, residual_stack
 from hipkit.systems.base import FGDEncoder
 from hipkit.systems.baseline import Batch, BaselineSystem
-
-
-class WindowVQVAE1D(VQVAE1D):
-    """``VQVAE1D`` that trains on windows of any length: each batch's clips are cropped to their first
-    floor(T / downsample) x downsample frames (BEAT's 34-frame windows -> 32)."""
-
-    def _step(self, batch: dict[str, torch.Tensor], stage: str) -> torch.Tensor:
-        frames = code_frames(batch["pose"].shape[1], self.downsample, type(self).__name__)
-        return super()._step({**batch, "pose": batch["pose"][:, :frames]}, stage)
-
-
-class AudioCodeEncoder(nn.Module):
-    """TalkSHOW's prior audio encoder: audio features (B, T, A), T a multiple of f = ``downsample`` -> (B, T / f, H)."""
-
-    def __init__(self, audio_dim: int, hidden: int, downsample: int, residual_layers: int = 2) -> None:
-        super().__init__()
-        halvings = int(math.log2(downsample))
-        widths = [hidden // 2 ** (halvings - i) for i in range(halvings + 1)]  # hidden / f ... hidden
-        layers: list[nn.Module] = [nn.Conv1d(audio_dim, widths[0], 3, padding=1), nn.LeakyReLU(0.2)]
-        for a, b in zip(widths[:-1], widths[1:]):
-            layers += [residual_stack(a, residual_layers), nn.Conv1d(a, b, 4, stride=2, padding=1), nn.LeakyReLU(0.2)]
-        self.net = nn.Sequential(*layers, residual_stack(hidden, residual_layers))
-
-    def forward(self, audio: torch.Tensor) -> torch.Tensor:
-        return self.net(audio.transpose(1, 2)).transpose(1, 2)
 
 
 class TalkSHOWFace(nn.Module):
