@@ -7,7 +7,7 @@ from baseline_batch import A, F, V, layout_batch, train_steps
 from hipkit.components.global_motion import GlobalMotion
 from hipkit.components.mambatalk_net import MambaTalkNet
 from hipkit.components.vqvae import VQVAE1D
-from hipkit.systems.emage import PartCodeTrainer
+from hipkit.systems.emage import EMAGE, PartCodeTrainer
 from hipkit.systems.mambatalk import MambaTalk
 
 VQ = dict(hidden=16, code_dim=8, codes=16, downsample=1, residual_layers=1)
@@ -15,12 +15,15 @@ SMALL = dict(speakers=30, hidden=16, heads=2, audio_f=8, motion_f=8, word_dim=6,
              motion_layers=1, part_heads=2, pose_length=16, pre_frames=4)
 
 
+def part_stages() -> tuple:
+    return (VQVAE1D("beat2", "jaw", **VQ, face_dim=F), VQVAE1D("beat2", "upper", **VQ),
+            VQVAE1D("beat2", "hands", **VQ), VQVAE1D("beat2", ["lower", "translation"], **VQ),
+            GlobalMotion("beat2", hidden=8, residual_layers=1))
+
+
 def make_mambatalk(seed=0, **kwargs):
     torch.manual_seed(seed)
-    stages = (VQVAE1D("beat2", "jaw", **VQ, face_dim=F), VQVAE1D("beat2", "upper", **VQ),
-              VQVAE1D("beat2", "hands", **VQ), VQVAE1D("beat2", ["lower", "translation"], **VQ),
-              GlobalMotion("beat2", hidden=8, residual_layers=1))
-    return MambaTalk(*stages, A, V, **{**SMALL, **kwargs})
+    return MambaTalk(*part_stages(), A, V, **{**SMALL, **kwargs})
 
 
 def test_shapes_losses_frozen_stages_and_the_network():
@@ -141,3 +144,16 @@ def test_mambatalk_recipe_instantiates_and_fits_two_steps(tmp_path):
     assert {"test/FGD", "test/BC", "test/Diversity", "test/loss", "test/latent_full", "test/code_full"} <= set(metrics)
     assert all(v == v for v in metrics.values())
     assert any(k.startswith("mage.global_scan.audio_scan.") for k in checkpoint["state_dict"])
+
+
+@pytest.mark.parametrize("system", ["MAGETransformer", "MambaTalkNet"])
+def test_both_networks_name_themselves_and_the_expected_shapes_on_bad_inputs(system):
+    model = make_mambatalk() if system == "MambaTalkNet" else EMAGE(
+        *part_stages(), A, V, speakers=30, hidden=16, heads=2, audio_f=8, motion_f=8, word_dim=6,
+        face_layers=1, word_layers=1, self_layers=1, part_layers=1, motion_layers=1, pose_length=16)
+    batch = layout_batch("beat2", t=16)
+    pose = batch["pose"]
+    mask = torch.zeros_like(pose, dtype=torch.bool)
+    with pytest.raises(ValueError, match=rf"{system}: motion and mask must be \(B, T, {pose.shape[-1]}\), audio "
+                                         r"\(B, T, A\), words \(B, T\), speaker \(B,\); got .*\(2, 15\)"):
+        model.mage(batch["audio_features"], batch["word"][:, :15], batch["speaker"], pose, mask)

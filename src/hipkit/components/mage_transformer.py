@@ -51,6 +51,19 @@ def mlp(in_dim: int, hidden: int, out_dim: int) -> nn.Sequential:
     return nn.Sequential(nn.Linear(in_dim, hidden), nn.LeakyReLU(0.2), nn.Linear(hidden, out_dim))
 
 
+def check_inputs(network: nn.Module, audio: torch.Tensor, words: torch.Tensor, speaker: torch.Tensor,
+                 motion: torch.Tensor, mask: torch.Tensor) -> tuple[int, int]:
+    """(B, T) of a part-code network's inputs; ValueError naming ``network`` unless motion and mask are
+    (B, T, ``network.pose_dim``), audio (B, T, A), words (B, T) and speaker (B,)."""
+    b, t = motion.shape[:2]
+    if motion.shape[-1] != network.pose_dim or mask.shape != motion.shape or audio.shape[:2] != (b, t) \
+            or words.shape != (b, t) or speaker.shape != (b,):
+        raise ValueError(f"{type(network).__name__}: motion and mask must be (B, T, {network.pose_dim}), audio "
+                         f"(B, T, A), words (B, T), speaker (B,); got {tuple(motion.shape)}, {tuple(mask.shape)}, "
+                         f"{tuple(audio.shape)}, {tuple(words.shape)}, {tuple(speaker.shape)}")
+    return b, t
+
+
 class PeriodicPositions(nn.Module):
     """x (B, T, d) -> dropout(x + PE[t mod period]), sinusoidal PE (the release's ``PeriodicPositionalEncoding``)."""
 
@@ -131,12 +144,7 @@ class MAGETransformer(nn.Module):
     def forward(self, audio: torch.Tensor, words: torch.Tensor, speaker: torch.Tensor, motion: torch.Tensor,
                 mask: torch.Tensor, use_word: bool = True) -> dict[str, dict[str, torch.Tensor]]:
         """-> {"latent": {part: (B, T, C)}, "logits": {part: (B, T, K)}} for parts face, upper, hands, lower."""
-        b, t = motion.shape[:2]
-        if motion.shape[-1] != self.pose_dim or mask.shape != motion.shape or audio.shape[:2] != (b, t) \
-                or words.shape != (b, t) or speaker.shape != (b,):
-            raise ValueError(f"MAGETransformer: motion and mask must be (B, T, {self.pose_dim}), audio (B, T, A), "
-                             f"words (B, T), speaker (B,); got {tuple(motion.shape)}, {tuple(mask.shape)}, "
-                             f"{tuple(audio.shape)}, {tuple(words.shape)}, {tuple(speaker.shape)}")
+        b, t = check_inputs(self, audio, words, speaker, motion, mask)
         masked = torch.where(mask, self.mask_embedding.expand_as(motion), motion)
         body_hint = self.motion_encoder(masked.transpose(1, 2)).transpose(1, 2)  # (B, T, motion_f)
         speaker_face = self.speaker_face(speaker)[:, None].expand(-1, t, -1)

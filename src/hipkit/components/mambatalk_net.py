@@ -38,7 +38,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from hipkit.components.mage_transformer import PARTS, AudioWordFusion, PeriodicPositions, mlp
+from hipkit.components.mage_transformer import PARTS, AudioWordFusion, PeriodicPositions, check_inputs, mlp
 from hipkit.components.mamba import MambaStack
 from hipkit.components.vqvae import residual_stack
 
@@ -122,12 +122,7 @@ class MambaTalkNet(nn.Module):
     def forward(self, audio: torch.Tensor, words: torch.Tensor, speaker: torch.Tensor, motion: torch.Tensor,
                 mask: torch.Tensor, use_word: bool = True) -> dict[str, dict[str, torch.Tensor]]:
         """-> {"latent": {part: (B, T, C)}, "logits": {part: (B, T, K)}}; ``use_word`` is ignored (the release's)."""
-        b, t = motion.shape[:2]
-        if motion.shape[-1] != self.pose_dim or mask.shape != motion.shape or audio.shape[:2] != (b, t) \
-                or words.shape != (b, t) or speaker.shape != (b,):
-            raise ValueError(f"MambaTalkNet: motion and mask must be (B, T, {self.pose_dim}), audio (B, T, A), "
-                             f"words (B, T), speaker (B,); got {tuple(motion.shape)}, {tuple(mask.shape)}, "
-                             f"{tuple(audio.shape)}, {tuple(words.shape)}, {tuple(speaker.shape)}")
+        _, t = check_inputs(self, audio, words, speaker, motion, mask)
         speaker_face = self.speaker_face(speaker)[:, None].expand(-1, t, -1)
         speaker_body = self.speaker_body(speaker)[:, None].expand(-1, t, -1)
         global_motion, features = self.global_scan(motion, mask, speaker_body, self.fusion_face(audio, words))
