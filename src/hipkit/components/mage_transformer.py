@@ -34,12 +34,11 @@ Fidelity notes (not the release):
 """
 from __future__ import annotations
 
-import math
-
 import torch
 from torch import nn
 
 from hipkit.audio.text import WordEmbedding
+from hipkit.components.positional import sequence_positions
 from hipkit.components.tcn import TCN
 from hipkit.components.vqvae import residual_stack
 
@@ -69,11 +68,7 @@ class PeriodicPositions(nn.Module):
 
     def __init__(self, width: int, period: int, dropout: float = 0.1) -> None:
         super().__init__()
-        position = torch.arange(period, dtype=torch.float)[:, None]
-        frequency = torch.exp(torch.arange(0, width, 2).float() * (-math.log(10000.0) / width))
-        pe = torch.zeros(period, width)
-        pe[:, 0::2], pe[:, 1::2] = torch.sin(position * frequency), torch.cos(position * frequency)
-        self.register_buffer("pe", pe, persistent=False)
+        self.register_buffer("pe", sequence_positions(period, width, torch.device("cpu")), persistent=False)
         self.dropout = nn.Dropout(dropout)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:

@@ -1,5 +1,6 @@
-"""Sinusoidal positional encoding of sequence positions (Vaswani et al. 2017), as DiffSHEG's ``pe_sinu`` and
-ProbTalk's ``PE``: position t, channel pair i -> sin(t / 10000^(2i / dim)), cos(t / 10000^(2i / dim)), interleaved."""
+"""Sinusoidal positional encoding of sequence positions (Vaswani et al. 2017), as DiffSHEG's ``pe_sinu``, ProbTalk's
+``PE`` and (over one period) EMAGE's ``PeriodicPositionalEncoding``: position t, channel pair i ->
+sin(t / 10000^(2i / dim)), cos(t / 10000^(2i / dim)), interleaved."""
 from __future__ import annotations
 
 import math
