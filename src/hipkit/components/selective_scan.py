@@ -13,16 +13,12 @@ Returns out (B, D, L) in u's dtype, and the last state (B, D, N) when ``return_l
 When ``mamba_ssm`` is installed and u is on a CUDA device, its fused kernel ``selective_scan_fn`` runs instead (same
 arguments, same result up to float rounding).
 
-Formulation (measured on one CPU thread, B 64, N 16): a loop over L that updates the whole (B, D, N) state per step
-(one fused multiply-add, time-major contiguous slices) and reads y_t at once, in an autograd Function whose backward
-is the reverse-time scan g_t = dL/dx_t + exp(delta_{t+1} A) g_{t+1}; no (B, D, L, N) tensor is built except the
-states kept for the backward, and no autograd graph per step. ``benchmarks/bench_selective_scan.py``: 1.6-2.2x
-the naive step-by-step loop forward (D 256..1536, L 34 and 300), 2.3x (L 34) and 7.6x (L 300) forward + backward
-at D 256. A chunked log-space formulation (cumulative sums of delta A within chunks of 16 steps, a loop over chunks,
-autograd) was 4x (L 34) to 18x (L 300) slower than the loop forward + backward at D 256, and its exp(-cumsum)
-overflows once the decay within a chunk passes ~88 in float32; the loop has no such limit.
-Keeping the per-step work in cache matters: the same loop with the (L, B, D, N) decays and dL/dx_t built in bulk
-(one addcmul per step, reductions after the loop) was 3x slower forward + backward (D 128 and 256, L 64 and 300).
+Formulation: a loop over L that updates the whole (B, D, N) state per step (one fused multiply-add, time-major
+contiguous slices) and reads y_t at once, in an autograd Function whose backward is the reverse-time scan
+g_t = dL/dx_t + exp(delta_{t+1} A) g_{t+1}; no (B, D, L, N) tensor is built except the states kept for the backward,
+and no autograd graph per step. Chosen over a chunked log-space scan (cumulative sums of delta A within chunks, whose
+exp(-cumsum) overflows in float32 once the decay within a chunk passes ~88) and over the same loop with its decays
+built in bulk, both slower on CPU (``benchmarks/bench_selective_scan.py`` and the README give the measured ratios).
 
 Deviations from ``selective_scan_ref``: it computes in float32 whatever the input (float64 inputs lose precision);
 here the compute dtype is float32 or u's dtype if wider (float64 stays float64). Complex A (S4D-Lin) is not
