@@ -257,6 +257,20 @@ def spy_timesteps(diffusion, **kwargs):
     return [[t for c, t in calls if c == start] for start in (0, 4)]
 
 
+def test_without_an_overlap_every_window_is_plain_ddim():
+    """No known frames: no jumps and no shortened chain (the release outpaints only with overlap_len > 0)."""
+    d = GaussianDiffusion()
+    calls = []
+
+    def stub(x, t, cond):
+        calls.append((cond, int(t[0])))
+        return torch.zeros_like(x)
+
+    d.outpaint(stub, (1, 16, 2), lambda a, b: a, window=8, overlap=0, steps=10, generator=seeded(22))
+    plain = [900, 800, 700, 600, 500, 400, 300, 200, 100, 0]
+    assert [[t for c, t in calls if c == start] for start in (0, 8)] == [plain, plain]
+
+
 def test_outpainting_windows_after_the_first_walk_the_jump_schedule():
     d = GaussianDiffusion()
     first, second = spy_timesteps(d, jump_length=2, jump_n_sample=2, start=0.6)
@@ -289,6 +303,8 @@ def test_a_jump_up_is_the_forward_step_into_the_lower_level():
     torch.testing.assert_close(sample, x, atol=1e-6, rtol=0)
     with pytest.raises(ValueError, match="path"):
         d.ddim_sample(model, (3, 4, 2), None, steps=4, path=[4, 2, 0])
+    with pytest.raises(ValueError, match="not leave it"):  # no level above the data's to step up from
+        d.ddim_sample(model, (3, 4, 2), None, steps=4, path=[1, 0, 1, 0])
 
 
 def test_the_overlap_is_blended_linearly_at_the_low_noise_steps():

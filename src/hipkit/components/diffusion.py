@@ -216,8 +216,10 @@ class GaussianDiffusion:
 
         levels = [-1, *reversed(ddim_timesteps(self.steps, steps))]
         path = list(range(steps, -1, -1)) if path is None else path
-        if path[-1] != 0 or any(abs(i - j) != 1 for i, j in zip(path, path[1:])) or not 0 <= max(path) <= steps:
-            raise ValueError(f"path must walk the levels 0..{steps} one at a time and end at 0 (the data); got {path}")
+        if path[-1] != 0 or any(abs(i - j) != 1 or i == 0 for i, j in zip(path, path[1:])) \
+                or not 0 <= max(path) <= steps:
+            raise ValueError(f"path must walk the levels 0..{steps} one at a time, end at 0 (the data) and not leave "
+                             f"it; got {path}")
         return self._sample(model, shape, cond, levels, path, step, generator, guidance_scale, null_cond, known, mask,
                             blend, device, dtype)
 
@@ -273,7 +275,7 @@ class GaussianDiffusion:
         """A whole sequence ``shape`` (B, total, D), window by window (``window_bounds``) with DDIM; window
         [start, stop) is conditioned on ``cond_at(start, stop)``; each window after the first walks
         ``repaint_path(steps, jump_length, jump_n_sample, start)`` with the previous window's last ``overlap`` frames
-        as known frames, blended (``blend``) with linspace(0, 1, overlap) weights of the sample. Defaults: DiffSHEG's
+        as known frames (with ``overlap`` 0: plain DDIM, as the first window), blended (``blend``) with linspace(0, 1, overlap) weights of the sample. Defaults: DiffSHEG's
         BEAT test; jump_n_sample=1, start=1.0, blend=False is replacement at every DDIM step. DDPM sampling is
         steps=self.steps, eta=1."""
         batch, total, dim = shape
@@ -281,7 +283,8 @@ class GaussianDiffusion:
         sequence = torch.empty(shape, device=device, dtype=dtype)
         for first, stop in window_bounds(total, window, overlap):
             known = mask = weights = None
-            if first > 0:
+            seeded = first > 0 and overlap > 0  # a window with known frames (without any: plain DDIM, as the first)
+            if seeded:
                 known = torch.zeros(batch, stop - first, dim, device=sequence.device, dtype=sequence.dtype)
                 known[:, :overlap] = sequence[:, first:first + overlap]
                 mask = torch.zeros(1, stop - first, 1, dtype=torch.bool, device=sequence.device)
@@ -292,7 +295,7 @@ class GaussianDiffusion:
             sequence[:, first:stop] = self.ddim_sample(
                 model, (batch, stop - first, dim), cond_at(first, stop), steps, eta, generator,
                 guidance_scale=guidance_scale, null_cond=null_cond, known=known, mask=mask, blend=weights,
-                path=path if first > 0 else None, device=sequence.device, dtype=sequence.dtype,
+                path=path if seeded else None, device=sequence.device, dtype=sequence.dtype,
             )
         return sequence
 
