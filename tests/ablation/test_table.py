@@ -346,3 +346,9 @@ def test_a_run_tested_over_several_samples_is_bootstrapped_with_every_sample_of_
     face = {row.variant: row for row in collect(plan, dirs, failures={})}["face"].cells["FGD"]
     assert face.delta == pytest.approx(-0.5, abs=1e-5)
     assert face.test.p == 0.0 and face.resolved
+    one = scored(runs / "old", REF_FGD)  # states of one sample beside a log of several: an older states file
+    logged = json.loads((one / "test_metrics.json").read_text())
+    (one / "test_metrics.json").write_text(json.dumps({**logged, "test/SampleDiversity": 3.0}))
+    dirs["face"] = [one]
+    test = {row.variant: row for row in collect(plan, dirs, failures={})}["face"].cells["FGD"].test
+    assert test.p is None and "holds one sample's states, but the run was tested over several" in test.reason

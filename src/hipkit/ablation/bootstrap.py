@@ -15,6 +15,7 @@ were many times slower.
 from __future__ import annotations
 
 import hashlib
+import json
 import math
 import time
 from dataclasses import dataclass
@@ -31,6 +32,7 @@ from hipkit.systems.file_states import FILE_NAME as STATES_FILE
 from hipkit.systems.file_states import FileStates
 
 CACHE_FILE = "test_bootstrap.pt"
+SAMPLED_KEY = "test/SampleDiversity"  # logged only by a test over several samples per file
 REPRODUCE_TOLERANCE = 1e-6  # relative: test_metrics.json holds float32 roundings of the float64 values
 
 
@@ -50,6 +52,10 @@ def _load(folder: Path) -> _Run | str:
         states = FileStates.load(path)
     except ValueError as error:
         return str(error)
+    logged = folder / "test_metrics.json"
+    if not states.samples and logged.is_file() and SAMPLED_KEY in json.loads(logged.read_text()):
+        return (f"{path} holds one sample's states, but the run was tested over several samples per file "
+                f"({SAMPLED_KEY} logged): a file written before every sample's states were kept; test it again")
     return _Run(folder, states, hashlib.sha256(path.read_bytes()).hexdigest())
 
 
