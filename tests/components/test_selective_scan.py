@@ -89,10 +89,11 @@ def test_the_fused_kernel_runs_only_on_its_devices(monkeypatch):
         calls.append(args)
         return "fused"
 
-    inputs = random_inputs()
+    inputs = {key: value.float() for key, value in random_inputs().items()}
     monkeypatch.setattr(scan_module, "fused_selective_scan", fake_kernel)
     assert isinstance(selective_scan(**inputs), torch.Tensor) and not calls  # CPU tensors: PyTorch path
     monkeypatch.setattr(scan_module, "KERNEL_DEVICES", ("cpu",))
+    assert isinstance(selective_scan(**random_inputs()), torch.Tensor) and not calls  # float64: PyTorch path
     assert selective_scan(**inputs, delta_softplus=True) == "fused"
     u, delta, A, B, C, D, z, delta_bias, softplus, last = calls[0]
     assert u is inputs["u"] and C is inputs["C"] and delta_bias is inputs["delta_bias"] and softplus and not last

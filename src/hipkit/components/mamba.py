@@ -18,7 +18,8 @@ As in the MambaTalk release (kkakkkka/MambaTalk ``models/mamba_block.py``), whic
   forward d_model, dropout 0.1, then layers and add + final LayerNorm). The release's ``_init_weights`` runs over the
   whole stack: every Linear bias zeroed except dt_proj's, and each ``out_proj.weight`` / ``fc2.weight`` (Mamba's, the
   MLP's, and also the attention's ``out_proj``) re-drawn kaiming-uniform(a = sqrt 5) and divided by
-  sqrt(2 layers) (2: the release always has an MLP) -- reproduced here, attention included.
+  sqrt(2 layers) (with an MLP, ``d_intermediate`` > 0, as every layer of the release; sqrt(layers) without) --
+  reproduced here, attention included.
 
 Parameter names follow the release, so its state dicts load. The causal convolution uses ``causal_conv1d`` when
 installed and on CUDA, else ``nn.Conv1d`` on the input padded d_conv - 1 steps on the left (the release crops a

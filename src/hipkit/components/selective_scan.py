@@ -10,8 +10,8 @@ Shapes: u, delta, z (B, D, L); A (D, N), real; B and C each (D, N) (fixed over t
 step, Mamba's case) or (B, G, N, L) (G groups, each shared by D / G consecutive channels); D and delta_bias (D,).
 Returns out (B, D, L) in u's dtype, and the last state (B, D, N) when ``return_last_state``.
 
-When ``mamba_ssm`` is installed and u is on a CUDA device, its fused kernel ``selective_scan_fn`` runs instead (same
-arguments, same result up to float rounding).
+When ``mamba_ssm`` is installed and u is on a CUDA device (and not float64), its fused kernel ``selective_scan_fn``
+runs instead (same arguments, same result up to float rounding).
 
 Formulation: a loop over L that updates the whole (B, D, N) state per step (one fused multiply-add, time-major
 contiguous slices) and reads y_t at once, in an autograd Function whose backward is the reverse-time scan
@@ -127,8 +127,9 @@ def selective_scan_torch(u, delta, A, B, C, D=None, z=None, delta_bias=None, del
 
 def selective_scan(u, delta, A, B, C, D=None, z=None, delta_bias=None, delta_softplus=False,
                    return_last_state=False):
-    """The selective scan (module docstring): the fused kernel on CUDA when ``mamba_ssm`` is installed, else PyTorch."""
+    """The selective scan (module docstring): the fused kernel on CUDA when ``mamba_ssm`` is installed and u is not
+    float64 (the kernel has no float64 build), else PyTorch."""
     scan = selective_scan_torch
-    if fused_selective_scan is not None and u.device.type in KERNEL_DEVICES:
+    if fused_selective_scan is not None and u.device.type in KERNEL_DEVICES and u.dtype != torch.float64:
         scan = fused_selective_scan
     return scan(u, delta, A, B, C, D, z, delta_bias, delta_softplus, return_last_state)
