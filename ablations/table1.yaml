@@ -53,4 +53,7 @@ claims:
   - {claim: "HIP beats S2G", variant: hip, against: s2g, metric: FGD}
   - {claim: "HIP beats Trimodal", variant: hip, against: trimodal, metric: FGD}
   - {claim: "HIP beats Habibie", variant: hip, against: habibie, metric: FGD}
+  - {claim: "HIP beats A2G", variant: hip, against: a2g, metric: FGD}
   - {claim: "HIP beats CaMN", variant: hip, against: camn, metric: FGD}
+  - {claim: "HIP beats TalkSHOW", variant: hip, against: talkshow, metric: FGD}
+  - {claim: "HIP beats DiffSHEG", variant: hip, against: diffsheg, metric: FGD}

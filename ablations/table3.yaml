@@ -25,3 +25,7 @@ variants:
 claims:
   - {claim: "HIP's face beats Habibie's (LAD)", variant: hip, against: habibie, metric: LAD}
   - {claim: "HIP's face beats Habibie's (FAD)", variant: hip, against: habibie, metric: FAD}
+  - {claim: "HIP's face beats TalkSHOW's (LAD)", variant: hip, against: talkshow, metric: LAD}
+  - {claim: "HIP's face beats TalkSHOW's (FAD)", variant: hip, against: talkshow, metric: FAD}
+  - {claim: "HIP's face beats DiffSHEG's (LAD)", variant: hip, against: diffsheg, metric: LAD}
+  - {claim: "HIP's face beats DiffSHEG's (FAD)", variant: hip, against: diffsheg, metric: FAD}
