@@ -196,12 +196,7 @@ class EMAGE(PartCodeTrainer):
         speakers: speaker embeddings (the release: 25).
         hidden, heads, audio_f, motion_f, word_dim, face_layers, word_layers, self_layers, part_layers,
             motion_layers: ``MAGETransformer``'s sizes (module docstring: the official ones are its defaults).
-        pose_length: the window (and the positional period) of training and inference (64).
-        pre_frames: seed frames of full generation (4).
-        mask_epochs: epochs over which the mask ratio grows from 0.05 to 1 (the release's ``epochs``).
-        latent_weight: weight of each part's latent MSE (3).
-        face_code_weight: weight of the face cross-entropy in the full-generation pass (0); 0 also decodes the face
-            from its latent's nearest code.
+        pose_length, pre_frames, mask_epochs, latent_weight, face_code_weight: as ``PartCodeTrainer``'s.
     """
 
     def __init__(

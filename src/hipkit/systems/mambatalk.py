@@ -44,7 +44,7 @@ class MambaTalk(PartCodeTrainer):
         audio_dim, vocab_size: the DataModule's audio feature width and word vocabulary.
         speakers, hidden, heads, audio_f, motion_f, word_dim, face_layers, word_layers, motion_layers, part_heads:
             ``MambaTalkNet``'s sizes (its defaults are the official ones).
-        pose_length, pre_frames, mask_epochs, latent_weight, face_code_weight: as EMAGE's.
+        pose_length, pre_frames, mask_epochs, latent_weight, face_code_weight: as ``PartCodeTrainer``'s.
     """
 
     def __init__(
