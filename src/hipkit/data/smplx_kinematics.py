@@ -69,6 +69,27 @@ def _stand_in_rest() -> np.ndarray:
 STAND_IN_REST: np.ndarray = _stand_in_rest()  # (55, 3) metres, SMPL-X joint order
 
 
+def tree_offsets(rest: torch.Tensor) -> torch.Tensor:
+    """Rest joints J (..., 55, 3) -> offsets (..., 55, 3): J_0, then J_j - J_parent."""
+    return torch.cat([rest[..., :1, :], rest[..., 1:, :] - rest[..., SMPLX_PARENTS[1:], :]], dim=-2)
+
+
+def down_the_tree(rotations: torch.Tensor, offsets: torch.Tensor,
+                  root: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+    """SMPL-X's chain: local rotations R (..., 55, 3, 3), offsets o (55, 3) or (..., 55, 3) (J_0, then
+    J_j - J_parent), a root translation t (..., 3) or None -> global rotations G (..., 55, 3, 3) and joint positions
+    p (..., 55, 3): ``G_0 = R_0, p_0 = o_0 + t; G_j = G_parent R_j, p_j = p_parent + G_parent o_j``."""
+    offsets = offsets.expand(*rotations.shape[:-2], 3)
+    glob, pos = [rotations[..., 0, :, :]], [offsets[..., 0, :]]
+    if root is not None:
+        pos[0] = pos[0] + root
+    for j in range(1, NUM_SMPLX_JOINTS):
+        parent = SMPLX_PARENTS[j]
+        glob.append(glob[parent] @ rotations[..., j, :, :])
+        pos.append(pos[parent] + (glob[parent] @ offsets[..., j, :, None])[..., 0])
+    return torch.stack(glob, dim=-3), torch.stack(pos, dim=-2)
+
+
 class SmplxSkeleton:
     """SMPL-X's kinematic tree with rest joints ``rest`` (55, 3) metres."""
 
@@ -80,8 +101,7 @@ class SmplxSkeleton:
             raise ValueError(f"{source}: the hand mean pose must be ({HAND_POSE_DIM},), got {np.shape(hand_mean)}")
         self.rest, self.source = rest, source
         self.hand_mean = None if hand_mean is None else torch.as_tensor(np.asarray(hand_mean, dtype=np.float64))
-        parents = torch.tensor(SMPLX_PARENTS[1:])
-        self.offsets = torch.cat([rest[:1], rest[1:] - rest[parents]])  # (55, 3): J_0, then J_j - J_parent
+        self.offsets = tree_offsets(rest)
 
     @classmethod
     def stand_in(cls) -> SmplxSkeleton:
@@ -100,15 +120,7 @@ class SmplxSkeleton:
         """Local rotations (..., 55, 3, 3), translation (..., 3) or None -> joint positions (..., 55, 3)."""
         if rotations.shape[-3:] != (NUM_SMPLX_JOINTS, 3, 3):
             raise ValueError(f"rotations must be (..., {NUM_SMPLX_JOINTS}, 3, 3), got {tuple(rotations.shape)}")
-        offsets = self.offsets.to(rotations)
-        glob, pos = [rotations[..., 0, :, :]], [offsets[0].expand(*rotations.shape[:-3], 3)]
-        if translation is not None:
-            pos[0] = pos[0] + translation
-        for j in range(1, NUM_SMPLX_JOINTS):
-            parent = SMPLX_PARENTS[j]
-            glob.append(glob[parent] @ rotations[..., j, :, :])
-            pos.append(pos[parent] + glob[parent] @ offsets[j])
-        return torch.stack(pos, dim=-2)
+        return down_the_tree(rotations, self.offsets.to(rotations), translation)[1]
 
     def from_rot6d(self, rot6d: torch.Tensor, translation: torch.Tensor | None = None) -> torch.Tensor:
         """BEAT2 rot6d (..., 330) [, translation (..., 3)] -> joint positions (..., 55, 3)."""

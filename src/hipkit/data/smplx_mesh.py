@@ -16,7 +16,7 @@ licence-gated, never bundled or downloaded): what ``SmplxModel.load`` reads and 
 4. ``v_posed = v_shaped + P f``, the pose feature ``f`` (486,) being ``R_j - I`` of joints 1..54, each row-major,
    and ``P`` (V * 3, 486) the file's ``posedirs`` (V, 3, 486) in C order.
 5. Down SMPL-X's tree: ``G_0 = R_0, p_0 = J_0; G_j = G_parent R_j, p_j = p_parent + G_parent (J_j - J_parent)``
-   (the chain of ``SmplxSkeleton.positions``, with each frame's rest joints), then
+   (``smplx_kinematics.down_the_tree``, with each frame's rest joints), then
    ``v = sum_j w_vj (G_j (v_posed - J_j) + p_j) + t``.
 
 This is the ``smplx`` package's SMPL-X forward (``smplx.lbs.lbs`` plus ``transl``) of a model built with
@@ -50,8 +50,8 @@ import torch
 
 from hipkit.data.npz import open_npz
 from hipkit.data.rotations import axis_angle_to_matrix
-from hipkit.data.smplx_kinematics import HAND_POSE_DIM, SmplxModel
-from hipkit.data.smplx_layout import NUM_SMPLX_JOINTS, POSE_DIM, SMPLX_PARENTS
+from hipkit.data.smplx_kinematics import HAND_POSE_DIM, SmplxModel, down_the_tree, tree_offsets
+from hipkit.data.smplx_layout import NUM_SMPLX_JOINTS, POSE_DIM
 
 POSE_FEATURES = 9 * (NUM_SMPLX_JOINTS - 1)  # 486: R_j - I of joints 1..54
 _JAW = slice(66, 69)  # joint 22's axis-angle in the 165 poses
@@ -133,12 +133,7 @@ class SmplxMesh:
         feature = (rotations[:, 1:] - torch.eye(3, dtype=torch.float64)).reshape(n, POSE_FEATURES)
         posedirs = torch.from_numpy(self.posedirs).reshape(-1, POSE_FEATURES).T  # (486, V * 3), as smplx holds it
         posed = shaped + (feature @ posedirs).reshape(n, vertices, 3)
-        glob, pos = [rotations[:, 0]], [rest[:, 0]]
-        for j in range(1, NUM_SMPLX_JOINTS):
-            parent = SMPLX_PARENTS[j]
-            glob.append(glob[parent] @ rotations[:, j])
-            pos.append(pos[parent] + (glob[parent] @ (rest[:, j] - rest[:, parent])[..., None])[..., 0])
-        glob, pos = torch.stack(glob, 1), torch.stack(pos, 1)
+        glob, pos = down_the_tree(rotations, tree_offsets(rest))
         shift = pos - (glob @ rest[..., None])[..., 0]  # (n, 55, 3): p_j - G_j J_j
         blended = torch.einsum("vj,njk->nvk", torch.from_numpy(self.weights),
                                torch.cat([glob.reshape(n, NUM_SMPLX_JOINTS, 9), shift], -1))  # (n, V, 12)
