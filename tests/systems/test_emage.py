@@ -70,7 +70,7 @@ def test_generation_is_the_decoded_argmax_codes_and_deterministic():
         pose = model(batch)["pose"]
         mask = torch.ones(2, 16, 333, dtype=torch.bool)
         mask[:, :4] = False
-        out = model.mage(batch["audio_features"], batch["word"], batch["speaker"], batch["pose"], mask)
+        out = model.network(batch["audio_features"], batch["word"], batch["speaker"], batch["pose"], mask)
         codes = {p: logits.argmax(-1) for p, logits in out["logits"].items()}
         codes["face"] = model.parts.vqs["face"].quantizer.nearest(out["latent"]["face"])
         expected = model.parts.decode(codes, batch["pose"][:, 0, 330:])[0]
@@ -83,13 +83,13 @@ def test_generation_is_the_decoded_argmax_codes_and_deterministic():
 def test_long_clips_are_generated_in_windows_seeded_by_the_previous_window(monkeypatch):
     model, batch = trained(), layout_batch("beat2", t=40)  # windows [0, 16), [12, 28), [24, 40)
     calls = []
-    forward = model.mage.forward
+    forward = model.network.forward
 
     def recording(audio, words, speaker, motion, mask, use_word=True):
         calls.append((audio.shape[1], motion.clone(), mask.clone()))
         return forward(audio, words, speaker, motion, mask, use_word)
 
-    monkeypatch.setattr(model.mage, "forward", recording)
+    monkeypatch.setattr(model.network, "forward", recording)
     with torch.no_grad():
         pose = model.predict_step(batch)["pose"]
     full, *windows = calls  # the full-generation loss pass over the whole clip, then the generation windows
@@ -152,15 +152,15 @@ def test_official_and_cpu_sizes():
                                                              residual_layers=4), GlobalMotion(hidden=256,
                                                                                                residual_layers=6))
     model = EMAGE(*stages, 42, 11195)
-    count = sum(p.numel() for p in model.mage.parameters())
+    count = sum(p.numel() for p in model.network.parameters())
     assert count == 128_716_949
-    size = {name: sum(p.numel() for p in module.parameters()) for name, module in model.mage.named_children()}
+    size = {name: sum(p.numel() for p in module.parameters()) for name, module in model.network.named_children()}
     # the release's MAGE_Transformer, module by module (built from models/emage.py at d 768, vocabulary 11195)
     assert (size["face_decoder"], size["word_hints"], size["self_encoder"]) == (28_363_776, 56_727_552, 4_727_040)
     assert (size["part_decoders"], size["to_part"], size["classifiers"]) == (3 * 7_090_944, 3 * 1_181_184,
                                                                              4 * 394_240)
     assert size["feature_to_face"] == 393_984 and size["body_hints_face"] == size["body_hints_body"] == 394_240
-    assert size["fusion_face"] - sum(p.numel() for p in model.mage.fusion_face.audio.parameters()) == \
+    assert size["fusion_face"] - sum(p.numel() for p in model.network.fusion_face.audio.parameters()) == \
         3_358_500 + 77_056 + 262_656  # word embedding, its Linear and at_attn, as the release's
     assert sum(p.numel() for p in model.parts.parameters()) == 11_455_400
 

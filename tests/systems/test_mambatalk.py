@@ -28,7 +28,7 @@ def make_mambatalk(seed=0, **kwargs):
 
 def test_shapes_losses_frozen_stages_and_the_network():
     model, batch = make_mambatalk(), layout_batch("beat2", t=16)
-    assert isinstance(model, PartCodeTrainer) and type(model.mage) is MambaTalkNet and not MambaTalk.stochastic
+    assert isinstance(model, PartCodeTrainer) and type(model.network) is MambaTalkNet and not MambaTalk.stochastic
     model.train()
     out = model(batch)
     assert set(out) == {"targets", "full", "self", "word"}
@@ -48,7 +48,7 @@ def test_shapes_losses_frozen_stages_and_the_network():
 
 def test_the_network_reads_the_unmasked_pose_only_and_ignores_use_word():
     model, batch = make_mambatalk(), layout_batch("beat2", t=16)
-    net = model.mage.eval()
+    net = model.network.eval()
     mask = torch.ones(2, 16, 333, dtype=torch.bool)
     mask[:, :4] = False
     args = batch["audio_features"], batch["word"], batch["speaker"]
@@ -92,7 +92,7 @@ def test_a_checkpoint_round_trips_with_weights_only(tmp_path):
     trainer.save_checkpoint(tmp_path / "mambatalk.ckpt")
     checkpoint = torch.load(tmp_path / "mambatalk.ckpt", weights_only=True)
     assert checkpoint["hyper_parameters"] == dict(model.hparams)
-    assert any(k.startswith("mage.local_scan.face_scan.layers.1.mixer.A_log") for k in checkpoint["state_dict"])
+    assert any(k.startswith("network.local_scan.face_scan.layers.1.mixer.A_log") for k in checkpoint["state_dict"])
     fresh = make_mambatalk(seed=1)
     fresh.load_state_dict(checkpoint["state_dict"])
     batch = layout_batch("beat2", t=20, seed=3)
@@ -143,7 +143,7 @@ def test_mambatalk_recipe_instantiates_and_fits_two_steps(tmp_path):
     metrics = json.loads((run / "test_metrics.json").read_text())
     assert {"test/FGD", "test/BC", "test/Diversity", "test/loss", "test/latent_full", "test/code_full"} <= set(metrics)
     assert all(v == v for v in metrics.values())
-    assert any(k.startswith("mage.global_scan.audio_scan.") for k in checkpoint["state_dict"])
+    assert any(k.startswith("network.global_scan.audio_scan.") for k in checkpoint["state_dict"])
 
 
 @pytest.mark.parametrize("system", ["MAGETransformer", "MambaTalkNet"])
@@ -156,4 +156,4 @@ def test_both_networks_name_themselves_and_the_expected_shapes_on_bad_inputs(sys
     mask = torch.zeros_like(pose, dtype=torch.bool)
     with pytest.raises(ValueError, match=rf"{system}: motion and mask must be \(B, T, {pose.shape[-1]}\), audio "
                                          r"\(B, T, A\), words \(B, T\), speaker \(B,\); got .*\(2, 15\)"):
-        model.mage(batch["audio_features"], batch["word"][:, :15], batch["speaker"], pose, mask)
+        model.network(batch["audio_features"], batch["word"][:, :15], batch["speaker"], pose, mask)

@@ -107,7 +107,7 @@ class PartCodeTrainer(BaselineSystem):
         if not 0 <= pre_frames < pose_length or mask_epochs < 1:
             raise ValueError(f"{type(self).__name__} needs 0 <= pre_frames < pose_length and mask_epochs >= 1, got "
                              f"pre_frames={pre_frames}, pose_length={pose_length}, mask_epochs={mask_epochs}")
-        self.parts, self.mage = parts, network
+        self.parts, self.network = parts, network
         self.audio_dim, self.pose_length, self.pre_frames = audio_dim, pose_length, pre_frames
         self.mask_epochs = mask_epochs
         self.latent_weight, self.face_code_weight = latent_weight, face_code_weight
@@ -143,7 +143,7 @@ class PartCodeTrainer(BaselineSystem):
             mask = torch.ones_like(window, dtype=torch.bool)
             if seed is not None:
                 window[:, :seed_frames], mask[:, :seed_frames] = seed, False
-            codes = self.codes(self.mage(audio[:, begin:end], words[:, begin:end], speaker, window, mask))
+            codes = self.codes(self.network(audio[:, begin:end], words[:, begin:end], speaker, window, mask))
             for part, c in codes.items():
                 pieces[part].append(c[:, 0 if begin == 0 else seed_frames:])
             if end == frames:
@@ -161,11 +161,11 @@ class PartCodeTrainer(BaselineSystem):
         if "pose" in batch:
             pose = batch["pose"]
             out["targets"] = self.parts.targets(batch)
-            out["full"] = self.mage(audio, words, speaker, pose, seed_mask(pose.shape, self.pre_frames, pose.device))
+            out["full"] = self.network(audio, words, speaker, pose, seed_mask(pose.shape, self.pre_frames, pose.device))
             if self.training:
                 mask = torch.rand(pose.shape, device=pose.device) < mask_ratio(self.current_epoch, self.mask_epochs)
-                out["self"] = self.mage(audio, words, speaker, pose, mask, use_word=False)
-                out["word"] = self.mage(audio, words, speaker, pose, mask, use_word=True)
+                out["self"] = self.network(audio, words, speaker, pose, mask, use_word=False)
+                out["word"] = self.network(audio, words, speaker, pose, mask, use_word=True)
         if not self.training:
             out["pose"], out["face"] = self.generate(audio, words, speaker, batch.get("pose"))
         return out
