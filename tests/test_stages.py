@@ -44,6 +44,8 @@ def test_stage_is_trained_once_reused_and_frozen(tmp_path, capsys):
     weights = torch.load(tmp_path / "runs" / ".stages" / stage / "weights.pt", weights_only=True)
     # the system trained its head but left the frozen stage exactly as the stage cache has it
     assert torch.equal(cli.model.encoder.layer.weight, weights["layer.weight"])
+    record = json.loads((tmp_path / "runs" / ".stages" / stage / "stage.json").read_text())
+    assert record["name"] == "encoder" and record["threads"] == torch.get_num_threads()
     assert not any(p.requires_grad for p in cli.model.encoder.parameters())
     metrics = json.loads((tmp_path / "runs" / "toy" / "test_metrics.json").read_text())
     assert set(metrics) == {"test/mse"}

@@ -4,9 +4,11 @@ autoencoder) are trained once per (component config, data config, stage trainer 
 A stage lives in ``<cache>/<name>-<key>/``: ``last.ckpt`` while it trains (so a killed stage resumes exactly, its
 random generators included, or from its newest intact checkpoint when ``last.ckpt`` is corrupt: ``hipkit.resume``),
 ``weights.pt`` (a plain state dict, loaded with ``weights_only=True``) and ``stage.json`` once it is finished.
-``weights.pt`` is written atomically before ``stage.json``, so a stage is either complete or resumable. Runs in
-parallel (``hipkit ablate --jobs``) take an exclusive lock on ``<cache>/.locks/<name>-<key>`` while they train or load a stage,
-so a stage two runs need is trained once and reused by the other.
+``weights.pt`` is written atomically before ``stage.json``, so a stage is either complete or resumable. The thread
+count a stage trained under is recorded in ``stage.json``, not part of its key: one FGD evaluator is shared by runs
+made at any ``--jobs``. Runs in parallel (``hipkit ablate --jobs``) take an exclusive lock on
+``<cache>/.locks/<name>-<key>`` while they train or load a stage, so a stage two runs need is trained once and
+reused by the other.
 
 A run that logs to wandb gives ``ensure_stage`` a ``wandb_run`` factory: a stage it trains then logs to a wandb
 run of its own (``hipkit.wandb_runs``), finished when the stage is, and ``stage.json`` keeps that run's id
@@ -129,6 +131,7 @@ def _train_or_load(name: str, component: L.LightningModule, build: Callable[[], 
             torch.save(learner.state_dict(), temp)
         seconds = time.perf_counter() - start
         atomic_write_text(folder / "stage.json", json.dumps({"name": name, "key": key, "seed": seed,
+                                                            "threads": torch.get_num_threads(),
                                                             "seconds": seconds, "wandb_run": run_id}))
         print(f"[stage {name}] done in {seconds:.1f} s", flush=True)
     return folder
@@ -145,5 +148,6 @@ def _finish(run: WandbLogger | None) -> str | None:
 
 
 def finished_stage(folder: Path) -> dict:
-    """The ``stage.json`` of a finished stage: name, key, seed, seconds and ``wandb_run`` (its run id or null)."""
+    """The ``stage.json`` of a finished stage: name, key, seed, ``threads`` (torch's CPU threads while it trained;
+    stages from before hipkit recorded it lack it), seconds and ``wandb_run`` (its run id or null)."""
     return json.loads((folder / "stage.json").read_text())
