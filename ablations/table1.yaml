@@ -1,6 +1,6 @@
 # Tab. 1 of the HIP paper: baselines and HIP on BEAT (4 speakers), official CaMN evaluation.
 # The paper's Diversity (10-13.5) is not on the scale of BEAT v1's L1 diversity; compare changes, not values.
-# Run: hipkit ablate --plan ablations/table1.yaml  (results in runs/table1/results.md)
+# Run: hipkit ablate ablations/table1.yaml  (results in runs/table1/results.md)
 # Each baseline is hipkit's compact re-implementation trained on the same data (fidelity notes in each system's
 # docstring); the paper does not say whether its baseline numbers were retrained or quoted.
 # A2G, TalkSHOW and DiffSHEG sample: each is scored over 3 seeded samples per test file (--test_samples 3:

@@ -1,7 +1,7 @@
 # Tab. 2 of the HIP paper: BEAT2 (speaker 2, SMPL-X, 30 fps), scored with EMAGE's evaluation (Beat2Evaluation):
 # FGD of EMAGE's skeleton-aware encoder, L1 diversity of joint positions, and BC ("BeatAlign" in the paper).
 # The paper prints FGD and BC x10 (PantoMatrix #110), so the scales below put ours on its printing scale.
-# Run: hipkit ablate --plan ablations/table2.yaml  (results in runs/table2/results.md)
+# Run: hipkit ablate ablations/table2.yaml  (results in runs/table2/results.md)
 # Each system is hipkit's re-implementation at a CPU size (fidelity notes in each system's docstring), trained on the
 # same data under the same 40-epoch gesture budget; EMAGE and MambaTalk share EMAGE's five part stages (trained once). ProbTalk samples: it is scored over 3 seeded samples per test
 # file (--test_samples 3: mean over the samples; the paired bootstrap draws a file with all its samples).

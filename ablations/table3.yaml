@@ -1,5 +1,5 @@
 # Tab. 3 of the HIP paper: face animation on BEAT (LAD, FAD of the generated blendshapes).
-# Run: hipkit ablate --plan ablations/table3.yaml  (results in runs/table3/results.md)
+# Run: hipkit ablate ablations/table3.yaml  (results in runs/table3/results.md)
 # TalkSHOW and DiffSHEG sample: scored over 3 seeded samples per test file, as in table1.yaml (whose runs
 # these rows reuse when both plans share a runs folder).
 title: "Table 3: face animation on BEAT"

@@ -1,5 +1,5 @@
 # Tab. 4 of the HIP paper: CaMN with the periodicity disentanglement module P, on BEAT.
-# Run: hipkit ablate --plan ablations/table4.yaml  (results in runs/table4/results.md)
+# Run: hipkit ablate ablations/table4.yaml  (results in runs/table4/results.md)
 title: "Table 4: CaMN with the periodicity disentanglement module P (BEAT)"
 # Both rows train 20 epochs (the other tables' recipes: 40): on 2 CPU cores a CaMN epoch costs about six of HIP's,
 # and 20 epochs let 3 seeds of both rows run in one sitting. Raise it (or drop this line) where compute allows.

@@ -1,6 +1,6 @@
 # Tab. 5 of the HIP paper: ablation on BEAT. F = facial information in the fusion features; P = periodicity
 # disentanglement module (w. / w/o. the non-periodic branch NP); N = number of periodic channels.
-# Run: hipkit ablate --plan ablations/table5.yaml  (results in runs/table5/results.md)
+# Run: hipkit ablate ablations/table5.yaml  (results in runs/table5/results.md)
 title: "Table 5: ablation of HIP on BEAT"
 base: ../recipes/hip_full.yaml
 metrics:

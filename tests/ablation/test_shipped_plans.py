@@ -1,5 +1,8 @@
-"""The plans in ablations/ carry the paper's numbers, and the variant override files name real HIP arguments."""
+"""The plans in ablations/ carry the paper's numbers, name the command that runs them, and the variant override files
+name real HIP arguments."""
+import functools
 import inspect
+import shlex
 import types
 import typing
 from pathlib import Path
@@ -7,6 +10,8 @@ from pathlib import Path
 import pytest
 import yaml
 
+from hipkit import cli
+from hipkit.ablation import runner
 from hipkit.ablation.plan import load_plan
 from hipkit.ablation.table import collect
 
@@ -30,6 +35,23 @@ def test_every_plan_loads():
         assert plan.name == name
         official = {m.name for m in plan.metrics} - HIPKIT_MEASURES  # the paper has no value of hipkit's own
         assert all(set(v.paper) == official for v in plan.variants), name
+
+
+def test_each_plan_header_gives_a_command_that_runs_it(monkeypatch):
+    calls = []
+
+    @functools.wraps(runner.ablate)
+    def record(plan, **kwargs):
+        calls.append(Path(plan))
+
+    monkeypatch.setattr(runner, "ablate", record)
+    for path in sorted((ROOT / "ablations").glob("*.yaml")):
+        (line,) = [line for line in path.read_text().splitlines() if line.startswith("# Run: ")]
+        argv = shlex.split(line.removeprefix("# Run: ").split("  (")[0])
+        assert argv[:2] == ["hipkit", "ablate"], path.name
+        monkeypatch.chdir(ROOT)
+        cli.main(argv[1:])
+        assert calls[-1].resolve() == path, path.name
 
 
 @pytest.mark.parametrize("name", sorted(PAPER_DELTAS))
