@@ -45,11 +45,11 @@ def test_each_plan_header_gives_a_command_that_runs_it(monkeypatch):
         calls.append(Path(plan))
 
     monkeypatch.setattr(runner, "ablate", record)
+    monkeypatch.chdir(ROOT)
     for path in sorted((ROOT / "ablations").glob("*.yaml")):
         (line,) = [line for line in path.read_text().splitlines() if line.startswith("# Run: ")]
         argv = shlex.split(line.removeprefix("# Run: ").split("  (")[0])
         assert argv[:2] == ["hipkit", "ablate"], path.name
-        monkeypatch.chdir(ROOT)
         cli.main(argv[1:])
         assert calls[-1].resolve() == path, path.name
 

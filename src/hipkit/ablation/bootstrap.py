@@ -9,8 +9,8 @@ while the states file, the seed, the number of resamples and the files are uncha
 ``sqrtm`` of a D x D matrix (D = 300; slower when fewer windows than D make it singular), so 2000 resamples cost
 minutes per run. A run tested over K samples per file (``--test_samples K``) logs means over the samples and keeps
 every sample's states: a resample draws a file with all its samples, and the value is the mean over the samples of
-the metric on the drawn files (K Fréchet distances per resample). The resampling runs with one BLAS thread: on a busy 2-core machine several threads per ``sqrtm``
-were many times slower.
+the metric on the drawn files (K Fréchet distances per resample). The resampling runs with one BLAS thread: on a
+busy 2-core machine several threads per ``sqrtm`` were many times slower.
 """
 from __future__ import annotations
 
@@ -29,10 +29,9 @@ from hipkit.ablation import stats
 from hipkit.ablation.stats import BOOTSTRAP, PValue
 from hipkit.atomic import atomic_path
 from hipkit.systems.file_states import FILE_NAME as STATES_FILE
-from hipkit.systems.file_states import FileStates
+from hipkit.systems.file_states import SAMPLE_DIVERSITY_KEY, FileStates
 
 CACHE_FILE = "test_bootstrap.pt"
-SAMPLED_KEY = "test/SampleDiversity"  # logged only by a test over several samples per file
 REPRODUCE_TOLERANCE = 1e-6  # relative: test_metrics.json holds float32 roundings of the float64 values
 
 
@@ -53,9 +52,10 @@ def _load(folder: Path) -> _Run | str:
     except ValueError as error:
         return str(error)
     logged = folder / "test_metrics.json"
-    if not states.samples and logged.is_file() and SAMPLED_KEY in json.loads(logged.read_text()):
+    if not states.samples and logged.is_file() and SAMPLE_DIVERSITY_KEY in json.loads(logged.read_text()):
         return (f"{path} holds one sample's states, but the run was tested over several samples per file "
-                f"({SAMPLED_KEY} logged): a file written before every sample's states were kept; test it again")
+                f"({SAMPLE_DIVERSITY_KEY} logged): a file written before every sample's states were kept; test it "
+                "again")
     return _Run(folder, states, hashlib.sha256(path.read_bytes()).hexdigest())
 
 

@@ -236,7 +236,8 @@ class GaussianDiffusion:
         ascending timesteps with -1, the data, first): down a level x_t' = mean + std z, (mean, std) = step(t, t',
         ...), then the known frames; up a level the forward transition of the level below (see the module notes)."""
         if (known is None) != (mask is None) or (blend is not None and known is None):
-            raise ValueError("known and mask go together, and blend needs them: pass known and mask, or none of the three")
+            raise ValueError("known and mask go together, and blend needs them: pass known and mask, or none of the "
+                             "three")
         if known is not None and (known.shape != torch.Size(shape) or mask.dtype != torch.bool):
             raise ValueError(f"known must have the sample's shape {tuple(shape)} and mask be boolean; got "
                              f"{tuple(known.shape)} and {mask.dtype}")
@@ -275,9 +276,9 @@ class GaussianDiffusion:
         """A whole sequence ``shape`` (B, total, D), window by window (``window_bounds``) with DDIM; window
         [start, stop) is conditioned on ``cond_at(start, stop)``; each window after the first walks
         ``repaint_path(steps, jump_length, jump_n_sample, start)`` with the previous window's last ``overlap`` frames
-        as known frames (with ``overlap`` 0: plain DDIM, as the first window), blended (``blend``) with linspace(0, 1, overlap) weights of the sample. Defaults: DiffSHEG's
-        BEAT test; jump_n_sample=1, start=1.0, blend=False is replacement at every DDIM step. DDPM sampling is
-        steps=self.steps, eta=1."""
+        as known frames (with ``overlap`` 0: plain DDIM, as the first window), blended (``blend``) with
+        linspace(0, 1, overlap) weights of the sample. Defaults: DiffSHEG's BEAT test; jump_n_sample=1, start=1.0,
+        blend=False is replacement at every DDIM step. DDPM sampling is steps=self.steps, eta=1."""
         batch, total, dim = shape
         path = repaint_path(steps, jump_length, jump_n_sample, start)
         sequence = torch.empty(shape, device=device, dtype=dtype)

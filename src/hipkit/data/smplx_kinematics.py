@@ -14,9 +14,10 @@ Where the rest joints come from:
   shape + 100 expression, the 2020 files) and 10 otherwise, as the ``smplx`` package reads them. These are the
   model's own joints with expression coefficients 0 (as EMAGE's joint metrics take them): SMPL-X regresses them
   from the shaped rest mesh before pose blend shapes (a non-zero expression moves the jaw, eye and head joints
-  slightly), and its 55 output joints are their forward kinematics. The file's ``kintree_table`` must be SMPL-X's tree. As the ``smplx`` package
-  does by default (``flat_hand_mean=False``, which EMAGE's evaluation keeps), the model's mean hand pose
-  (``hands_meanl``, ``hands_meanr``) is added to the fingers' axis-angles before forward kinematics.
+  slightly), and its 55 output joints are their forward kinematics. The file's ``kintree_table`` must be SMPL-X's
+  tree. As the ``smplx`` package does by default (``flat_hand_mean=False``, which EMAGE's evaluation keeps), the
+  model's mean hand pose (``hands_meanl``, ``hands_meanr``) is added to the fingers' axis-angles before forward
+  kinematics.
 - ``SmplxSkeleton.stand_in()``: hipkit's built-in skeleton, SMPL-X's tree with the rest joints of ``STAND_IN_REST``
   (rounded values of an average adult in SMPL-X's frame: y up, x the subject's left, z forward; hipkit's own
   numbers, not the model's), so that tests and the embedded corpus run anywhere. Expect positions to differ from

@@ -241,7 +241,7 @@ class System(L.LightningModule):
         """Log the mean, the std over the K samples' evaluations and SampleDiversity; drop the sample evaluations."""
         loops = ["test", *(f"test_sample{k}" for k in range(1, self.test_samples))]
         values = [self.evaluations[loop].compute() for loop in loops]
-        logged = {"test/SampleDiversity": float(self._sample_diversity.compute())}
+        logged = {file_states.SAMPLE_DIVERSITY_KEY: float(self._sample_diversity.compute())}
         for name in values[0]:
             per_sample = torch.tensor([v[name] for v in values], dtype=torch.float64)
             logged |= {f"test/{name}": float(per_sample.mean()), f"test/{name}_std": float(per_sample.std())}

@@ -45,6 +45,7 @@ from hipkit.metrics.speech_motion import SpeechMotionCorrelation, speech_motion_
 FILE_NAME = "test_file_states.pt"
 FORMAT = 2
 READABLE_FORMATS = (1, 2)  # format 1: one sample per file, no "samples"
+SAMPLE_DIVERSITY_KEY = "test/SampleDiversity"  # logged only by a test over several samples per file
 States = dict[str, torch.Tensor]  # {state name: tensor} of one metric
 Files = dict[str, dict[str, States]]  # {file name: {metric key: states}}
 
